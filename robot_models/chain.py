@@ -1,0 +1,216 @@
+"""A serial kinematic chain between two frames of a Pinocchio model, found from the URDF tree.
+
+Besides naming the chain's joints, it holds each joint's placement and motion axis so that
+forward kinematics and Jacobians of many configurations can be computed at once in numpy
+(the workspace model samples hundreds of thousands). Single configurations go through
+Pinocchio itself; tests check that both agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from robot_models.errors import SpecError
+from robot_models.urdf import frame_id
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ChainJoint:
+    """One 1-dof joint of a chain: placement in its parent at q = 0, unit axis, kind."""
+
+    name: str
+    joint_id: int
+    q_index: int
+    v_index: int
+    placement: Array  # (4, 4) T_parent_joint at q = 0
+    axis: Array  # (3,) unit axis in the joint frame
+    revolute: bool
+    lower: float
+    upper: float
+
+
+class KinematicChain:
+    """The movable joints between ``root_frame`` and ``tip_frame``, root first."""
+
+    def __init__(self, model: pin.Model, root_frame: str, tip_frame: str) -> None:
+        self.root_frame = root_frame
+        self.tip_frame = tip_frame
+        self.root_frame_id = frame_id(model, root_frame)
+        self.tip_frame_id = frame_id(model, tip_frame)
+        root_joint = model.frames[self.root_frame_id].parentJoint
+        path: list[int] = []
+        j = model.frames[self.tip_frame_id].parentJoint
+        while j != root_joint:
+            if j == 0:
+                raise SpecError(
+                    f"frame {root_frame!r} is not an ancestor of {tip_frame!r} in the URDF tree"
+                )
+            path.append(j)
+            j = model.parents[j]
+        path.reverse()
+        if not path:
+            raise SpecError(f"no movable joint between {root_frame!r} and {tip_frame!r}")
+        joints = []
+        for jid in path:
+            jm = model.joints[jid]
+            if jm.nq != 1 or jm.nv != 1:
+                raise SpecError(
+                    f"joint {model.names[jid]!r} ({jm.shortname()}) is not a 1-dof revolute "
+                    "or prismatic joint"
+                )
+            jd = jm.createData()
+            jm.calc(jd, np.zeros(1))
+            S = np.asarray(jd.S).reshape(6)
+            lin, ang = S[:3], S[3:]
+            revolute = bool(np.linalg.norm(ang) > 0.5)
+            axis = ang if revolute else lin
+            M = model.jointPlacements[jid]
+            joints.append(
+                ChainJoint(
+                    name=model.names[jid],
+                    joint_id=jid,
+                    q_index=jm.idx_q,
+                    v_index=jm.idx_v,
+                    placement=np.asarray(M.homogeneous, dtype=float).copy(),
+                    axis=axis / np.linalg.norm(axis),
+                    revolute=revolute,
+                    lower=float(model.lowerPositionLimit[jm.idx_q]),
+                    upper=float(model.upperPositionLimit[jm.idx_q]),
+                )
+            )
+        self.joints: tuple[ChainJoint, ...] = tuple(joints)
+        # T_rootjoint_rootframe and T_tipjoint_tipframe (frame placements in their joints).
+        self._F_root = np.asarray(model.frames[self.root_frame_id].placement.homogeneous).copy()
+        self._F_tip = np.asarray(model.frames[self.tip_frame_id].placement.homogeneous).copy()
+        # The first chain joint's parent is root_joint (fixed URDF joints are folded into
+        # placements), so its placement is expressed in root_joint's frame.
+        self._T_rootframe_rootjoint = np.linalg.inv(self._F_root)
+
+    @property
+    def dof(self) -> int:
+        return len(self.joints)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def q_indices(self) -> NDArray[np.intp]:
+        return np.array([j.q_index for j in self.joints], dtype=np.intp)
+
+    @property
+    def v_indices(self) -> NDArray[np.intp]:
+        return np.array([j.v_index for j in self.joints], dtype=np.intp)
+
+    @property
+    def lower(self) -> Array:
+        return np.array([j.lower for j in self.joints])
+
+    @property
+    def upper(self) -> Array:
+        return np.array([j.upper for j in self.joints])
+
+    def batch_kinematics(self, Q: Array) -> tuple[Array, Array, Array]:
+        """Tip pose and Jacobian of N configurations at once, in the root frame.
+
+        Q: (N, dof) joint positions [rad or m].
+        Returns p (N, 3) tip positions [m], R (N, 3, 3) tip orientations, and
+        J (N, 6, dof): rows [linear velocity of the tip point; angular velocity], both in
+        root-frame coordinates.
+        """
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        if Q.shape[1] != self.dof:
+            raise ValueError(f"Q must have {self.dof} columns, got shape {Q.shape}")
+        N = Q.shape[0]
+        T0 = self._T_rootframe_rootjoint
+        R = np.broadcast_to(T0[:3, :3], (N, 3, 3)).copy()
+        p = np.broadcast_to(T0[:3, 3], (N, 3)).copy()
+        origins = np.empty((self.dof, N, 3))
+        axes = np.empty((self.dof, N, 3))
+        for k, jt in enumerate(self.joints):
+            M = jt.placement
+            p = p + R @ M[:3, 3]
+            R = R @ M[:3, :3]
+            a = R @ jt.axis  # (N, 3) axis in the root frame
+            origins[k] = p
+            axes[k] = a
+            q = Q[:, k]
+            if jt.revolute:
+                R = R @ _rodrigues(jt.axis, q)
+            else:
+                p = p + a * q[:, None]
+        p_tip = p + R @ self._F_tip[:3, 3]
+        R_tip = R @ self._F_tip[:3, :3]
+        J = np.zeros((N, 6, self.dof))
+        for k, jt in enumerate(self.joints):
+            if jt.revolute:
+                J[:, :3, k] = np.cross(axes[k], p_tip - origins[k])
+                J[:, 3:, k] = axes[k]
+            else:
+                J[:, :3, k] = axes[k]
+        return p_tip, R_tip, J
+
+
+def _rodrigues(axis: Array, angles: Array) -> Array:
+    """(N, 3, 3) rotations about one fixed unit axis by N angles."""
+    K = np.array(
+        [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
+    )
+    s = np.sin(angles)[:, None, None]
+    c = np.cos(angles)[:, None, None]
+    return np.asarray(np.eye(3) + s * K + (1.0 - c) * (K @ K))
+
+
+class ChainEvaluator:
+    """Pinocchio evaluation of one chain at one configuration, in the chain's root frame.
+
+    Holds its own ``pin.Data``: one evaluator is not to be shared between threads.
+    """
+
+    def __init__(self, model: pin.Model, chain: KinematicChain, q_template: Array) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.chain = chain
+        self._q = np.array(q_template, dtype=float)
+        self._qi = chain.q_indices
+        self._vi = chain.v_indices
+        pin.framesForwardKinematics(model, self.data, self._q)
+        # The root frame is fixed to the URDF root, so its world placement is constant.
+        self._T_world_root = np.asarray(self.data.oMf[chain.root_frame_id].homogeneous).copy()
+        self._R_root_world = self._T_world_root[:3, :3].T.copy()
+
+    def _set(self, q_chain: Array) -> None:
+        q_chain = np.asarray(q_chain, dtype=float)
+        if q_chain.shape != (self.chain.dof,):
+            raise ValueError(f"expected {self.chain.dof} joint positions, got shape {q_chain.shape}")
+        self._q[self._qi] = q_chain
+        pin.forwardKinematics(self.model, self.data, self._q)
+        pin.updateFramePlacement(self.model, self.data, self.chain.tip_frame_id)
+
+    def pose(self, q_chain: Array) -> Array:
+        """T_root_tip (4, 4) at the chain configuration."""
+        self._set(q_chain)
+        T_world_tip = np.asarray(self.data.oMf[self.chain.tip_frame_id].homogeneous)
+        T = np.eye(4)
+        T[:3, :3] = self._R_root_world @ T_world_tip[:3, :3]
+        T[:3, 3] = self._R_root_world @ (T_world_tip[:3, 3] - self._T_world_root[:3, 3])
+        return T
+
+    def jacobian(self, q_chain: Array) -> Array:
+        """(6, dof) Jacobian [linear; angular] of the tip frame's origin, in root axes."""
+        self._set(q_chain)
+        J = pin.computeFrameJacobian(
+            self.model, self.data, self._q, self.chain.tip_frame_id,
+            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        )
+        J = np.asarray(J)[:, self._vi]
+        out = np.empty_like(J)
+        out[:3] = self._R_root_world @ J[:3]
+        out[3:] = self._R_root_world @ J[3:]
+        return out

@@ -1,0 +1,44 @@
+"""Typed errors of the model layer: one base, one subclass per way a model can be wrong."""
+
+from __future__ import annotations
+
+
+class RobotModelError(Exception):
+    """Base of every error raised by ``robot_models``."""
+
+
+class MalformedURDFError(RobotModelError):
+    """The URDF text could not be parsed into a kinematic model."""
+
+
+class SpecError(RobotModelError):
+    """A hand or arm spec is malformed or does not match its URDF."""
+
+
+class FrameNotFoundError(SpecError):
+    """A spec names a frame that the URDF lacks."""
+
+    def __init__(self, frame: str, available: list[str]) -> None:
+        shown = ", ".join(sorted(available)[:20])
+        more = "" if len(available) <= 20 else f", ... ({len(available)} in all)"
+        super().__init__(f"frame {frame!r} is not in the URDF; frames: {shown}{more}")
+        self.frame = frame
+        self.available = available
+
+
+class UnknownModelError(RobotModelError):
+    """No bundled or registered hand or arm has this name."""
+
+    def __init__(self, kind: str, name: str, known: list[str]) -> None:
+        super().__init__(f"unknown {kind} {name!r}; known: {', '.join(sorted(known))}")
+        self.kind = kind
+        self.name = name
+        self.known = known
+
+
+class ModelUnavailableError(RobotModelError):
+    """A known model whose URDF is not installed (e.g. example-robot-data missing)."""
+
+
+class ShapeError(RobotModelError):
+    """An object shape was given invalid parameters (non-positive sizes, bad pose)."""

@@ -1,0 +1,77 @@
+"""The hands and arms this project knows by name: bundled specs plus example-robot-data's."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+from robot_models.arm import Arm
+from robot_models.errors import ModelUnavailableError, UnknownModelError
+from robot_models.hand import Hand
+from robot_models.spec import ERD_PREFIX, ArmSpec, HandSpec, load_spec, resolve_urdf_path
+
+_HERE = Path(__file__).resolve().parent
+SPEC_DIRS = (_HERE / "urdf", _HERE / "specs")
+
+
+@dataclass(frozen=True)
+class ModelEntry:
+    """A named model: its spec, where its URDF comes from, and whether it is installed."""
+
+    spec: HandSpec | ArmSpec
+    source: str  # "bundled" or "example-robot-data"
+
+    @property
+    def available(self) -> bool:
+        try:
+            return resolve_urdf_path(self.spec).is_file()
+        except ModelUnavailableError:
+            return False
+
+
+@cache
+def _entries() -> dict[str, ModelEntry]:
+    out: dict[str, ModelEntry] = {}
+    for folder in SPEC_DIRS:
+        for path in sorted(folder.glob("*.toml")):
+            spec = load_spec(path)
+            source = "example-robot-data" if spec.urdf.startswith(ERD_PREFIX) else "bundled"
+            out[spec.name] = ModelEntry(spec, source)
+    return out
+
+
+def hand_entries() -> dict[str, ModelEntry]:
+    return {k: e for k, e in _entries().items() if isinstance(e.spec, HandSpec)}
+
+
+def arm_entries() -> dict[str, ModelEntry]:
+    return {k: e for k, e in _entries().items() if isinstance(e.spec, ArmSpec)}
+
+
+def hand_spec(name: str) -> HandSpec:
+    entry = hand_entries().get(name)
+    if entry is None:
+        raise UnknownModelError("hand", name, list(hand_entries()))
+    assert isinstance(entry.spec, HandSpec)
+    return entry.spec
+
+
+def arm_spec(name: str) -> ArmSpec:
+    entry = arm_entries().get(name)
+    if entry is None:
+        raise UnknownModelError("arm", name, list(arm_entries()))
+    assert isinstance(entry.spec, ArmSpec)
+    return entry.spec
+
+
+@cache
+def load_hand(name: str) -> Hand:
+    """The named hand, loaded once per process."""
+    return Hand.from_spec(hand_spec(name))
+
+
+@cache
+def load_arm(name: str) -> Arm:
+    """The named arm, loaded once per process."""
+    return Arm.from_spec(arm_spec(name))
