@@ -1,0 +1,324 @@
+"""The inverse-kinematic workspace model of a finger (paper 2.2.2).
+
+The finger's workspace (palm frame) is cut into cubic bins, 0.25 in (6.35 mm) by default.
+For every reachable bin the model records the joint configuration that maximizes the
+weighted manipulability index W(theta) prod sigma_i among those whose fingertip lies in the
+bin, and that maximum. It is built by a vectorized quasi-random (Sobol) sampling of joint
+space, then a batched projected ascent of each bin's best sample that keeps its fingertip
+inside the bin. The result is cached on disk, keyed by the URDF's content, the finger and
+the build parameters.
+
+On top of the bins the model gives
+
+* a smooth scalar field, the binned index convolved with a Gaussian of width ``smoothing``
+  bins, f(x) = h^3 / ((2 pi)^1.5 s^3) sum_b m_b exp(-|x - c_b|^2 / 2 s^2), and its analytic
+  gradient (the Hand Prerogative follows it); f falls to 0 outside the workspace;
+* a lookup from a palm-frame point to the best configuration of its bin, refined by damped
+  Newton steps until the fingertip centre hits the point (or reported unreachable).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.stats import qmc
+
+from robot_models.conditioning import joint_limit_weight, manipulability_index
+from robot_models.hand import Finger, Hand
+
+Array = NDArray[np.float64]
+log = logging.getLogger(__name__)
+
+BIN_SIZE = 0.00635  # [m] the paper's 0.25 in
+FORMAT_VERSION = 1
+Progress = Callable[[float, str], None]
+
+
+@dataclass(frozen=True)
+class BuildParameters:
+    """How a workspace model is built; every field enters the cache key."""
+
+    resolution: float = BIN_SIZE  # [m] bin edge
+    samples: int = 2**17  # joint-space samples (rounded up to a power of 2)
+    refine_iterations: int = 30  # projected-ascent iterations per bin (0: none)
+    seed: int = 0
+    smoothing: float = 1.0  # Gaussian width of the field, in bins
+
+
+@dataclass(frozen=True)
+class LookupResult:
+    """A configuration for a palm-frame target point."""
+
+    q: Array
+    reached: bool
+    error: float  # [m] distance from the fingertip centre to the target
+    index: float  # weighted manipulability at q
+
+
+@dataclass(frozen=True)
+class WorkspaceModel:
+    """Per reachable bin: its integer coordinates, best configuration and best index."""
+
+    finger: str
+    resolution: float
+    bins: NDArray[np.int64]  # (K, 3) bin coordinates: bin = floor(p / resolution)
+    configs: Array  # (K, n)
+    index: Array  # (K,)
+    smoothing: float
+    build_time_s: float = 0.0
+    samples: int = 0
+    _lut: dict[tuple[int, int, int], int] = field(default_factory=dict, repr=False,
+                                                  compare=False)
+
+    def __post_init__(self) -> None:
+        if not self._lut:
+            self._lut.update({tuple(int(v) for v in b): i for i, b in enumerate(self.bins)})
+
+    @property
+    def centres(self) -> Array:
+        """(K, 3) palm-frame centres of the reachable bins [m]."""
+        return (self.bins + 0.5) * self.resolution
+
+    def bin_of(self, point: ArrayLike) -> tuple[int, int, int]:
+        b = np.floor(np.asarray(point, float) / self.resolution).astype(int)
+        return int(b[0]), int(b[1]), int(b[2])
+
+    def row(self, point: ArrayLike) -> int | None:
+        """Row of the bin holding ``point``, or None when that bin is unreachable."""
+        return self._lut.get(self.bin_of(point))
+
+    def best(self, point: ArrayLike) -> tuple[Array, float] | None:
+        """The recorded best configuration of the point's bin and its index, or None."""
+        i = self.row(point)
+        return None if i is None else (self.configs[i].copy(), float(self.index[i]))
+
+    def reachable(self, point: ArrayLike) -> bool:
+        return self.row(point) is not None
+
+    def _kernel(self, points: Array) -> tuple[Array, Array, float]:
+        s = self.smoothing * self.resolution
+        d = points[:, None, :] - self.centres[None, :, :]  # (N, K, 3)
+        k = np.exp(-np.sum(d * d, axis=-1) / (2 * s * s))
+        c = self.resolution**3 / ((2 * np.pi) ** 1.5 * s**3)
+        return d, k, c
+
+    def field(self, points: ArrayLike) -> Array:
+        """Smoothed index at palm-frame points (N, 3) -> (N,)."""
+        P = np.atleast_2d(np.asarray(points, float))
+        _, k, c = self._kernel(P)
+        return np.asarray(c * (k @ self.index))
+
+    def gradient(self, points: ArrayLike) -> Array:
+        """Analytic gradient (N, 3) of ``field`` [index / m]."""
+        P = np.atleast_2d(np.asarray(points, float))
+        d, k, c = self._kernel(P)
+        s2 = (self.smoothing * self.resolution) ** 2
+        return np.asarray(-c * np.einsum("nk,nkj->nj", k * self.index, d) / s2)
+
+    def seed(self, point: ArrayLike, search: int = 2) -> Array | None:
+        """Best configuration of the point's bin, else of the nearest reachable bin within
+        ``search`` bins, else None."""
+        i = self.row(point)
+        if i is not None:
+            return self.configs[i].copy()
+        b = np.array(self.bin_of(point))
+        best, best_d = None, np.inf
+        r = np.arange(-search, search + 1)
+        for off in np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3):
+            j = self._lut.get(tuple(int(v) for v in b + off))
+            if j is not None and (dd := float(off @ off)) < best_d:
+                best, best_d = j, dd
+        return None if best is None else self.configs[best].copy()
+
+    def lookup(self, finger: Finger, point: ArrayLike, tol: float = 1e-7,
+               max_iterations: int = 100) -> LookupResult:
+        """Best configuration for a palm-frame point, refined to put the tip centre on it."""
+        x = np.asarray(point, float)
+        q0 = self.seed(x)
+        if q0 is None:
+            q0 = finger.nominal.copy()
+        q = refine_to_point(finger, q0, x, tol=tol, max_iterations=max_iterations)
+        err = float(np.linalg.norm(finger.fingertip(q) - x))
+        return LookupResult(q=q, reached=err <= tol * 10, error=err,
+                            index=finger.conditioning(q).index)
+
+    # --- persistence ----------------------------------------------------------------------
+    def save(self, path: Path) -> None:
+        """Write atomically (a temporary file renamed into place)."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, finger=self.finger, resolution=self.resolution, bins=self.bins,
+                         configs=self.configs, index=self.index, smoothing=self.smoothing,
+                         build_time_s=self.build_time_s, samples=self.samples,
+                         version=FORMAT_VERSION)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+
+    @classmethod
+    def load(cls, path: Path) -> WorkspaceModel | None:
+        """The model stored at ``path``, or None when absent, unreadable or of another format."""
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                if int(z["version"]) != FORMAT_VERSION:
+                    return None
+                return cls(finger=str(z["finger"]), resolution=float(z["resolution"]),
+                           bins=z["bins"].astype(np.int64), configs=z["configs"],
+                           index=z["index"], smoothing=float(z["smoothing"]),
+                           build_time_s=float(z["build_time_s"]), samples=int(z["samples"]))
+        except (OSError, KeyError, ValueError):
+            return None
+
+
+def refine_to_point(finger: Finger, q0: Array, x: Array, tol: float = 1e-7,
+                    max_iterations: int = 100, damping: float = 1e-4) -> Array:
+    """Damped Newton steps, clipped to the joint limits, putting the tip centre on x."""
+    q = finger.clip(q0)
+    lam = damping
+    err = np.linalg.norm(finger.fingertip(q) - x)
+    for _ in range(max_iterations):
+        if err <= tol:
+            break
+        p, J = finger.fingertip(q), finger.jacobian(q)
+        e = x - p
+        dq = J.T @ np.linalg.solve(J @ J.T + lam * np.eye(3), e)
+        q_new = finger.clip(q + dq)
+        new_err = float(np.linalg.norm(finger.fingertip(q_new) - x))
+        if new_err < err:
+            q, err, lam = q_new, new_err, max(lam / 10, 1e-12)
+        else:
+            lam *= 10
+            if lam > 1e3:
+                break
+    return q
+
+
+def cache_key(hand: Hand, finger: Finger, params: BuildParameters) -> str:
+    """Content key of a finger's model: URDF text, frames, limits, nominal, parameters."""
+    h = hashlib.sha256()
+    h.update(hand.digest.encode())
+    h.update(f"{finger.name}|{finger.spec.tip_frame}|{hand.spec.palm_frame}|".encode())
+    h.update(np.concatenate([finger.lower, finger.upper, finger.nominal]).tobytes())
+    h.update(repr((params, FORMAT_VERSION)).encode())
+    return h.hexdigest()[:32]
+
+
+def _samples(finger: Finger, n: int, seed: int) -> Array:
+    m = int(np.ceil(np.log2(max(n, 2))))
+    U = qmc.Sobol(d=finger.dof, scramble=True, seed=seed).random_base2(m)
+    return np.asarray(finger.lower + U * (finger.upper - finger.lower))
+
+
+def _best_per_bin(keys: NDArray[np.int64], index: Array) -> tuple[NDArray[np.int64], NDArray]:
+    """Unique bin keys (K, 3) and, for each, the position of its highest index."""
+    order = np.lexsort((-index, keys[:, 2], keys[:, 1], keys[:, 0]))
+    k = keys[order]
+    first = np.ones(len(k), dtype=bool)
+    first[1:] = np.any(k[1:] != k[:-1], axis=1)
+    return k[first], order[first]
+
+
+def _refine(finger: Finger, Q: Array, bins: NDArray[np.int64], h: float,
+            iterations: int) -> tuple[Array, Array]:
+    """Batched projected ascent of the index, keeping each tip inside its bin."""
+    lo, hi = bins * h, (bins + 1) * h
+    n = finger.dof
+
+    def evaluate(Qx: Array) -> tuple[Array, Array, Array]:
+        p, J = finger.batch(Qx)
+        s = np.linalg.svd(J, compute_uv=False)
+        w = joint_limit_weight(Qx, finger.nominal, finger.lower, finger.upper)
+        return p, J, manipulability_index(s, w)
+
+    p, J, f = evaluate(Q)
+    step = np.full(len(Q), 0.05)  # [rad]
+    eps = 1e-6
+    for _ in range(iterations):
+        # Central-difference gradient of the index, batched over bins and joints.
+        E = np.eye(n) * eps
+        Qp = (Q[:, None, :] + E[None]).reshape(-1, n)
+        Qm = (Q[:, None, :] - E[None]).reshape(-1, n)
+        g = (evaluate(Qp)[2] - evaluate(Qm)[2]).reshape(len(Q), n) / (2 * eps)
+        gn = np.linalg.norm(g, axis=1, keepdims=True)
+        d = np.where(gn > 0, g / np.where(gn > 0, gn, 1.0), 0.0)
+        Qt = np.clip(Q + step[:, None] * d, finger.lower, finger.upper)
+        pt, Jt, _ = evaluate(Qt)
+        # Pull the tip back into its bin with one least-squares correction.
+        target = np.clip(pt, lo + 1e-9, hi - 1e-9)
+        corr = np.einsum("nji,nj->ni", Jt, np.linalg.solve(
+            Jt @ np.transpose(Jt, (0, 2, 1)) + 1e-9 * np.eye(3), (target - pt)[..., None])[..., 0])
+        Qt = np.clip(Qt + corr, finger.lower, finger.upper)
+        pt, _, ft = evaluate(Qt)
+        ok = (ft > f) & np.all((pt >= lo) & (pt < hi), axis=1)
+        Q = np.where(ok[:, None], Qt, Q)
+        f = np.where(ok, ft, f)
+        step = np.where(ok, step * 1.5, step * 0.5)
+        if np.all(step < 1e-5):
+            break
+    return Q, f
+
+
+def build_workspace(hand: Hand, finger: str, params: BuildParameters | None = None,
+                    progress: Progress | None = None) -> WorkspaceModel:
+    """Sample, bin and refine one finger's workspace (no cache)."""
+    params = params or BuildParameters()
+    f = hand.finger(finger)
+    t0 = time.perf_counter()
+    say = progress or (lambda frac, msg: log.info("%s %s: %3.0f%% %s", hand.name, finger,
+                                                  100 * frac, msg))
+    say(0.0, f"sampling {params.samples} configurations")
+    Q = _samples(f, params.samples, params.seed)
+    chunk = 1 << 15
+    P = np.empty((len(Q), 3))
+    F = np.empty(len(Q))
+    for i in range(0, len(Q), chunk):
+        P[i:i + chunk], F[i:i + chunk] = f.batch_index(Q[i:i + chunk])
+        say(0.6 * min(1.0, (i + chunk) / len(Q)), "sampling")
+    keys = np.floor(P / params.resolution).astype(np.int64)
+    bins, rows = _best_per_bin(keys, F)
+    say(0.6, f"{len(bins)} reachable bins; refining")
+    Qb, Fb = Q[rows], F[rows]
+    if params.refine_iterations > 0:
+        Qb, Fb = _refine(f, Qb, bins, params.resolution, params.refine_iterations)
+    model = WorkspaceModel(finger=finger, resolution=params.resolution, bins=bins,
+                           configs=Qb, index=Fb, smoothing=params.smoothing,
+                           build_time_s=time.perf_counter() - t0, samples=len(Q))
+    say(1.0, f"built in {model.build_time_s:.2f} s")
+    return model
+
+
+def load_or_build(hand: Hand, finger: str, cache_dir: str | Path | None,
+                  params: BuildParameters | None = None,
+                  progress: Progress | None = None) -> WorkspaceModel:
+    """The cached model when the cache holds one for exactly this input, else a new build
+    (then written to the cache). ``cache_dir=None`` disables the cache."""
+    params = params or BuildParameters()
+    if cache_dir is None:
+        return build_workspace(hand, finger, params, progress)
+    path = Path(cache_dir) / f"workspace-{hand.name}-{finger}-{cache_key(hand, hand.finger(finger), params)}.npz"
+    model = WorkspaceModel.load(path)
+    if model is not None:
+        return model
+    model = build_workspace(hand, finger, params, progress)
+    model.save(path)
+    return model
+
+
+def hand_workspaces(hand: Hand, cache_dir: str | Path | None,
+                    params: BuildParameters | None = None,
+                    progress: Progress | None = None) -> dict[str, WorkspaceModel]:
+    """The workspace model of every finger of the hand."""
+    return {name: load_or_build(hand, name, cache_dir, params, progress)
+            for name in hand.finger_names}
