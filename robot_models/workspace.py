@@ -4,8 +4,8 @@ The finger's workspace (palm frame) is cut into cubic bins, 0.25 in (6.35 mm) by
 For every reachable bin the model records the joint configuration that maximizes the
 weighted manipulability index W(theta) prod sigma_i among those whose fingertip lies in the
 bin, and that maximum. It is built by a vectorized quasi-random (Sobol) sampling of joint
-space, then a batched projected ascent of each bin's best sample that keeps its fingertip
-inside the bin. The result is cached on disk, keyed by the URDF's content, the finger and
+space, then a batched random-search refinement of each bin's best sample that keeps its
+fingertip inside the bin. The result is cached on disk, keyed by the URDF's content, the finger and
 the build parameters.
 
 On top of the bins the model gives
@@ -32,7 +32,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import qmc
 
-from robot_models.conditioning import joint_limit_weight, manipulability_index
 from robot_models.hand import Finger, Hand
 
 Array = NDArray[np.float64]
@@ -48,8 +47,9 @@ class BuildParameters:
     """How a workspace model is built; every field enters the cache key."""
 
     resolution: float = BIN_SIZE  # [m] bin edge
-    samples: int = 2**17  # joint-space samples (rounded up to a power of 2)
-    refine_iterations: int = 30  # projected-ascent iterations per bin (0: none)
+    samples: int = 2**18  # joint-space samples (rounded up to a power of 2)
+    refine_iterations: int = 30  # random-search iterations per bin (0: none)
+    refine_proposals: int = 8  # perturbations per bin and iteration
     seed: int = 0
     smoothing: float = 1.0  # Gaussian width of the field, in bins
 
@@ -230,43 +230,34 @@ def _best_per_bin(keys: NDArray[np.int64], index: Array) -> tuple[NDArray[np.int
     return k[first], order[first]
 
 
-def _refine(finger: Finger, Q: Array, bins: NDArray[np.int64], h: float,
-            iterations: int) -> tuple[Array, Array]:
-    """Batched projected ascent of the index, keeping each tip inside its bin."""
-    lo, hi = bins * h, (bins + 1) * h
-    n = finger.dof
+def _refine(finger: Finger, Q: Array, bins: NDArray[np.int64], h: float, iterations: int,
+            proposals: int, seed: int) -> tuple[Array, Array]:
+    """Batched (1 + lambda) evolution strategy per bin: perturb each bin's configuration
+    ``proposals`` times, keep the best that raises the index with the tip still in the bin,
+    and adapt the step (grow on success, shrink on failure).
 
-    def evaluate(Qx: Array) -> tuple[Array, Array, Array]:
-        p, J = finger.batch(Qx)
-        s = np.linalg.svd(J, compute_uv=False)
-        w = joint_limit_weight(Qx, finger.nominal, finger.lower, finger.upper)
-        return p, J, manipulability_index(s, w)
-
-    p, J, f = evaluate(Q)
-    step = np.full(len(Q), 0.05)  # [rad]
-    eps = 1e-6
+    Gradient ascent does worse here: the best configurations sit near singular, extended
+    fingers at the workspace's edge, where the correction back into the bin overshoots.
+    """
+    rng = np.random.default_rng(seed)
+    K, n = Q.shape
+    lo = np.repeat(bins * h, proposals, axis=0)
+    hi = np.repeat((bins + 1) * h, proposals, axis=0)
+    _, f = finger.batch_index(Q)
+    step = np.full(K, 0.05)  # [rad]
+    rows = np.arange(K)
     for _ in range(iterations):
-        # Central-difference gradient of the index, batched over bins and joints.
-        E = np.eye(n) * eps
-        Qp = (Q[:, None, :] + E[None]).reshape(-1, n)
-        Qm = (Q[:, None, :] - E[None]).reshape(-1, n)
-        g = (evaluate(Qp)[2] - evaluate(Qm)[2]).reshape(len(Q), n) / (2 * eps)
-        gn = np.linalg.norm(g, axis=1, keepdims=True)
-        d = np.where(gn > 0, g / np.where(gn > 0, gn, 1.0), 0.0)
-        Qt = np.clip(Q + step[:, None] * d, finger.lower, finger.upper)
-        pt, Jt, _ = evaluate(Qt)
-        # Pull the tip back into its bin with one least-squares correction.
-        target = np.clip(pt, lo + 1e-9, hi - 1e-9)
-        corr = np.einsum("nji,nj->ni", Jt, np.linalg.solve(
-            Jt @ np.transpose(Jt, (0, 2, 1)) + 1e-9 * np.eye(3), (target - pt)[..., None])[..., 0])
-        Qt = np.clip(Qt + corr, finger.lower, finger.upper)
-        pt, _, ft = evaluate(Qt)
-        ok = (ft > f) & np.all((pt >= lo) & (pt < hi), axis=1)
-        Q = np.where(ok[:, None], Qt, Q)
-        f = np.where(ok, ft, f)
-        step = np.where(ok, step * 1.5, step * 0.5)
-        if np.all(step < 1e-5):
-            break
+        C = Q[:, None, :] + step[:, None, None] * rng.normal(size=(K, proposals, n))
+        C = np.clip(C, finger.lower, finger.upper).reshape(-1, n)
+        pc, fc = finger.batch_index(C)
+        inside = np.all((pc >= lo) & (pc < hi), axis=1)
+        fc = np.where(inside, fc, -np.inf).reshape(K, proposals)
+        j = np.argmax(fc, axis=1)
+        best = fc[rows, j]
+        ok = best > f
+        Q = np.where(ok[:, None], C.reshape(K, proposals, n)[rows, j], Q)
+        f = np.where(ok, best, f)
+        step = np.clip(np.where(ok, step * 1.3, step * 0.7), 1e-4, 0.3)
     return Q, f
 
 
@@ -291,7 +282,8 @@ def build_workspace(hand: Hand, finger: str, params: BuildParameters | None = No
     say(0.6, f"{len(bins)} reachable bins; refining")
     Qb, Fb = Q[rows], F[rows]
     if params.refine_iterations > 0:
-        Qb, Fb = _refine(f, Qb, bins, params.resolution, params.refine_iterations)
+        Qb, Fb = _refine(f, Qb, bins, params.resolution, params.refine_iterations,
+                         params.refine_proposals, params.seed)
     model = WorkspaceModel(finger=finger, resolution=params.resolution, bins=bins,
                            configs=Qb, index=Fb, smoothing=params.smoothing,
                            build_time_s=time.perf_counter() - t0, samples=len(Q))

@@ -1,0 +1,101 @@
+"""The ``grasp-society`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+
+from robot_models.errors import RobotModelError
+from robot_models.hand import Hand
+from robot_models.registry import arm_entries, hand_entries, load_arm, load_hand
+from robot_models.spec import HandSpec
+from robot_models.workspace import BuildParameters, load_or_build
+from service.settings import get_settings
+
+
+class UsageError(Exception):
+    """Bad input on the command line: one line on stderr, exit code 2."""
+
+
+def _models(args: argparse.Namespace) -> int:
+    rows = []
+    for name, entry in sorted(hand_entries().items()):
+        spec = entry.spec
+        assert isinstance(spec, HandSpec)
+        row = {"kind": "hand", "name": name, "source": entry.source,
+               "available": entry.available, "fingers": list(spec.finger_names),
+               "description": spec.description}
+        if entry.available:
+            hand = load_hand(name)
+            row["dof"] = {f.name: f.dof for f in hand.fingers.values()}
+        rows.append(row)
+    for name, entry in sorted(arm_entries().items()):
+        row = {"kind": "arm", "name": name, "source": entry.source,
+               "available": entry.available, "description": entry.spec.description}
+        if entry.available:
+            row["dof"] = load_arm(name).dof
+        rows.append(row)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        for r in rows:
+            status = "" if r["available"] else "  (not installed: needs example-robot-data)"
+            detail = ", ".join(r["fingers"]) if r["kind"] == "hand" else f"{r.get('dof', '?')} dof"
+            print(f"{r['kind']:5} {r['name']:10} {r['source']:19} {detail}{status}")
+    if args.workspace:
+        _workspace(args.workspace)
+    return 0
+
+
+def _workspace(names: Sequence[str]) -> None:
+    settings = get_settings()
+    params = BuildParameters(resolution=settings.workspace_resolution,
+                             samples=settings.workspace_samples)
+    unknown = [n for n in names if n not in hand_entries()]
+    if unknown:
+        raise UsageError(f"unknown hand {unknown[0]!r}; hands: {', '.join(sorted(hand_entries()))}")
+    for name in names:
+        hand: Hand = load_hand(name)
+        for finger in hand.finger_names:
+            t0 = time.perf_counter()
+
+            def show(frac: float, msg: str, finger: str = finger) -> None:
+                print(f"\r  {name}/{finger}: {100 * frac:3.0f}% {msg:<40}", end="",
+                      file=sys.stderr, flush=True)
+
+            model = load_or_build(hand, finger, settings.cache_dir, params, progress=show)
+            print("", file=sys.stderr)
+            print(f"workspace {name}/{finger}: {len(model.bins)} bins, built in "
+                  f"{model.build_time_s:.2f} s, loaded in {time.perf_counter() - t0:.2f} s "
+                  f"(cache {settings.cache_dir})")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="grasp-society",
+        description="Grasp planning after Grupen & Henderson's Manipulation Society.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("models", help="list the bundled and installed hands and arms")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--workspace", nargs="+", metavar="HAND",
+                   help="also build (or load from the cache) the hands' workspace models")
+    p.set_defaults(run=_models)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args))
+    except (UsageError, RobotModelError) as exc:
+        print(f"grasp-society: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,34 @@
+"""Service settings: one pydantic-settings class, read from GRASP_SOCIETY_* variables."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+def _default_cache() -> Path:
+    return Path.home() / ".cache" / "grasp-society"
+
+
+class Settings(BaseSettings):
+    """Everything a deployment may set; e.g. GRASP_SOCIETY_CACHE_DIR=/var/cache/gs."""
+
+    model_config = SettingsConfigDict(env_prefix="GRASP_SOCIETY_", extra="ignore")
+
+    cache_dir: Path = Field(default_factory=_default_cache,
+                            description="folder of cached workspace models")
+    database: Path = Field(default=Path("grasp-society.sqlite3"),
+                           description="SQLite file of plans and jobs")
+    workspace_resolution: float = Field(default=0.00635, gt=0, le=0.05,
+                                        description="workspace bin edge [m] (0.25 in)")
+    workspace_samples: int = Field(default=2**18, ge=2**8, le=2**22,
+                                   description="joint-space samples per finger")
+
+
+@cache
+def get_settings() -> Settings:
+    """The process's settings, read from the environment once."""
+    return Settings()

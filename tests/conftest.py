@@ -1,0 +1,34 @@
+"""Fixtures: real models loaded once per session."""
+
+from __future__ import annotations
+
+import pytest
+
+from robot_models.arm import Arm
+from robot_models.hand import Hand
+from robot_models.registry import load_arm, load_hand
+
+
+@pytest.fixture(scope="session")
+def utah() -> Hand:
+    return load_hand("utah_mit")
+
+
+@pytest.fixture(scope="session")
+def allegro() -> Hand:
+    return load_hand("allegro")
+
+
+@pytest.fixture(scope="session")
+def puma() -> Arm:
+    return load_arm("puma560")
+
+
+@pytest.fixture(scope="session", params=["utah_mit", "allegro"])
+def any_hand(request: pytest.FixtureRequest) -> Hand:
+    return load_hand(request.param)
+
+
+@pytest.fixture(scope="session", params=["puma560", "panda", "ur5"])
+def any_arm(request: pytest.FixtureRequest) -> Arm:
+    return load_arm(request.param)

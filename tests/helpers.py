@@ -1,0 +1,45 @@
+"""Shared test helpers: finite differences and tiny inline models."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+PLANAR_L1, PLANAR_L2 = 0.05, 0.03
+
+PLANAR_TWO_LINK_URDF = f"""<?xml version="1.0"?>
+<robot name="planar">
+  <link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-1.5" upper="1.5" effort="1" velocity="1"/></joint>
+  <link name="l1"/>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="{PLANAR_L1} 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="0" upper="2.5" effort="1" velocity="1"/></joint>
+  <link name="l2"/>
+  <joint name="tipj" type="fixed"><parent link="l2"/><child link="tip"/>
+    <origin xyz="{PLANAR_L2} 0 0"/></joint>
+  <link name="tip"/>
+</robot>
+"""
+
+PLANAR_SPEC = {
+    "name": "planar",
+    "kind": "hand",
+    "urdf": "inline",
+    "palm_frame": "base",
+    "fingers": {"index": {"tip_frame": "tip", "tip_radius": 0.005}},
+}
+
+
+def numerical_jacobian(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
+                       eps: float = 1e-6) -> np.ndarray:
+    """Central differences of f at x; columns are d f / d x_j (f may return any shape)."""
+    x = np.asarray(x, dtype=float)
+    cols = []
+    for j in range(x.size):
+        e = np.zeros_like(x)
+        e.flat[j] = eps
+        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * eps))
+    return np.stack(cols, axis=-1)

@@ -1,0 +1,196 @@
+"""Analytic surfaces: projection, normals, tangent frames and every derivative vs finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robot_models.errors import ShapeError
+from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
+from robot_models.transforms import pose_matrix
+from tests.helpers import numerical_jacobian
+
+SHAPES: dict[str, Surface] = {
+    "sphere": Sphere(0.04),
+    "cylinder": Cylinder(),
+    "ellipsoid": Ellipsoid([0.05, 0.03, 0.02]),
+    "box": RoundedBox([0.05, 0.03, 0.02], 0.008),
+}
+
+
+@pytest.fixture(params=list(SHAPES))
+def shape(request: pytest.FixtureRequest) -> Surface:
+    return SHAPES[request.param]
+
+
+def _probe_points(shape: Surface, n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, 3)) * shape.bounding_radius
+
+
+def test_default_cylinder_is_the_papers() -> None:
+    """4 in diameter: radius 0.0508 m."""
+    assert Cylinder().radius == pytest.approx(0.0508)
+
+
+def test_projection_lies_on_the_surface_and_is_idempotent(shape: Surface) -> None:
+    for x in _probe_points(shape, 100, 0):
+        sp = shape.project(x)
+        assert abs(shape.signed_distance(sp.position)) < 1e-12
+        np.testing.assert_allclose(shape.project(sp.position).position, sp.position, atol=1e-12)
+
+
+def test_projection_is_the_closest_point(shape: Surface) -> None:
+    """No surface point (from a dense independent sample) is closer than the projection."""
+    cloud = np.array([shape.project(y).position for y in _probe_points(shape, 3000, 1)])
+    for x in _probe_points(shape, 40, 2):
+        d = np.linalg.norm(x - shape.project(x).position)
+        assert d <= np.min(np.linalg.norm(cloud - x, axis=1)) + 1e-12
+
+
+def test_offset_along_the_normal_projects_back(shape: Surface) -> None:
+    """p + s n projects to p for small s of either sign (n is the outward normal)."""
+    for x in _probe_points(shape, 50, 3):
+        sp = shape.project(x)
+        near_rim = (abs(abs(sp.position[2]) - 0.1) < 2e-3
+                    and np.hypot(*sp.position[:2]) > Cylinder().radius - 2e-3)
+        if shape.kind == "cylinder" and near_rim:
+            continue  # at the sharp rim an inward offset can cross to the other face
+        for s in (1e-3, -1e-3):
+            np.testing.assert_allclose(shape.project(sp.position + s * sp.normal).position,
+                                       sp.position, atol=1e-10)
+        assert shape.signed_distance(sp.position + 1e-3 * sp.normal) == pytest.approx(1e-3)
+        assert shape.signed_distance(sp.position - 1e-3 * sp.normal) == pytest.approx(-1e-3)
+
+
+def test_tangent_frame_is_orthonormal_and_right_handed(shape: Surface) -> None:
+    for x in _probe_points(shape, 50, 4):
+        F = shape.project(x).frame
+        np.testing.assert_allclose(F.T @ F, np.eye(3), atol=1e-12)
+        assert np.linalg.det(F) == pytest.approx(1.0)
+
+
+def _smooth_points(shape: Surface, n: int, seed: int):
+    """Surface points away from the rim, the pole switch and patch boundaries."""
+    out = []
+    for x in _probe_points(shape, 5 * n, seed):
+        sp = shape.project(x)
+        if abs(abs(sp.normal[2]) - np.cos(np.pi / 6)) < 0.05:
+            continue
+        if isinstance(shape, Cylinder):
+            rho = np.hypot(*sp.position[:2])
+            if abs(abs(sp.position[2]) - shape.height / 2) < 2e-3 or (
+                    sp.patch != "side" and rho > shape.radius - 2e-3) or rho < 2e-3:
+                continue
+        if isinstance(shape, RoundedBox):
+            c = shape.half_extents - shape.edge_radius
+            if np.any(np.abs(np.abs(sp.position) - c) < 2e-3):
+                continue
+        out.append(sp)
+        if len(out) == n:
+            break
+    return out
+
+
+def test_rates_along_tangents_match_finite_differences(shape: Surface) -> None:
+    """Walking along t_k (then projecting): dp/ds = t_k, dn/ds, dt1/ds, dt2/ds as reported."""
+    for sp in _smooth_points(shape, 25, 5):
+        for k, t in enumerate((sp.t1, sp.t2)):
+            def walk(s: np.ndarray, t: np.ndarray = t) -> np.ndarray:
+                q = shape.project(sp.position + s[0] * t)
+                return np.concatenate([q.position, q.normal, q.t1, q.t2])
+
+            d = numerical_jacobian(walk, np.zeros(1), eps=1e-6)[:, 0]
+            np.testing.assert_allclose(d[:3], t, atol=1e-6)
+            np.testing.assert_allclose(d[3:6], sp.dn_ds[k], atol=2e-5)
+            np.testing.assert_allclose(d[6:9], sp.dt1_ds[k], atol=2e-5)
+            np.testing.assert_allclose(d[9:], sp.dt2_ds[k], atol=2e-5)
+
+
+@pytest.mark.parametrize("name", ["sphere", "cylinder", "ellipsoid"])
+def test_rates_along_uv_match_finite_differences(name: str) -> None:
+    """dp/du, dp/dv, dn/du, dn/dv against central differences of point_at."""
+    shape = SHAPES[name]
+    for sp in _smooth_points(shape, 25, 6):
+        assert sp.uv is not None and sp.dp_duv is not None and sp.dn_duv is not None
+        def at(uv: np.ndarray) -> np.ndarray:
+            q = shape.point_at(*uv)
+            return np.concatenate([q.position, q.normal])
+
+        d = numerical_jacobian(at, np.array(sp.uv), eps=1e-7)
+        np.testing.assert_allclose(d[:3].T, sp.dp_duv, atol=1e-7)
+        np.testing.assert_allclose(d[3:].T, sp.dn_duv, atol=1e-6)
+        # The coordinates of a projected point give the point back.
+        np.testing.assert_allclose(shape.point_at(*sp.uv).position, sp.position, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["sphere", "cylinder", "ellipsoid"])
+def test_uv_parameterization_is_outward_oriented(name: str) -> None:
+    """dp/du x dp/dv points along the outward normal."""
+    for sp in _smooth_points(SHAPES[name], 20, 7):
+        assert sp.dp_duv is not None
+        c = np.cross(sp.dp_duv[0], sp.dp_duv[1])
+        assert c @ sp.normal > 0
+
+
+def test_sphere_and_cylinder_closed_forms() -> None:
+    s = Sphere(0.04).project([0.1, 0.0, 0.0])
+    np.testing.assert_allclose(s.position, [0.04, 0, 0])
+    np.testing.assert_allclose(s.shape_operator, np.diag([0, 1, 1]) / 0.04, atol=1e-15)
+    c = Cylinder(0.05, 0.2).project([0.0, 0.1, 0.03])
+    np.testing.assert_allclose(c.position, [0, 0.05, 0.03], atol=1e-15)
+    assert c.patch == "side"
+    np.testing.assert_allclose(c.t2, [0, 0, 1])  # axial
+    assert c.uv == pytest.approx((np.pi / 2, 0.03))
+    top = Cylinder(0.05, 0.2).project([0.01, 0.0, 0.3])
+    assert top.patch == "top" and top.uv == pytest.approx((0.0, 0.1 + 0.04))
+
+
+def test_ellipsoid_reduces_to_sphere() -> None:
+    e, s = Ellipsoid([0.03, 0.03, 0.03]), Sphere(0.03)
+    for x in _probe_points(s, 30, 8):
+        a, b = e.project(x), s.project(x)
+        np.testing.assert_allclose(a.position, b.position, atol=1e-12)
+        np.testing.assert_allclose(a.shape_operator, b.shape_operator, atol=1e-9)
+
+
+def test_box_faces_edges_corners() -> None:
+    b = RoundedBox([0.05, 0.03, 0.02], 0.008)
+    face = b.project([0.0, 0.0, 0.1])
+    assert face.patch == "face" and np.allclose(face.position, [0, 0, 0.02])
+    assert np.allclose(face.shape_operator, 0)
+    corner = b.project([1.0, 1.0, 1.0])
+    assert corner.patch == "corner"
+    np.testing.assert_allclose(np.linalg.eigvalsh(corner.shape_operator), [0, 1 / 0.008,
+                                                                          1 / 0.008], atol=1e-9)
+
+
+def test_world_pose_round_trip() -> None:
+    T = pose_matrix([0.5, 0.0, 0.3], [0.0, np.sin(0.4), 0.0, np.cos(0.4)])
+    cyl = Cylinder(pose=T)
+    xw = np.array([0.6, 0.1, 0.35])
+    sp = cyl.project_world(xw)
+    np.testing.assert_allclose(cyl.to_world(cyl.to_object(xw)), xw, atol=1e-15)
+    # Distance is frame-independent.
+    assert np.linalg.norm(cyl.to_world(sp.position) - xw) == pytest.approx(
+        np.linalg.norm(Cylinder().project(cyl.to_object(xw)).position - cyl.to_object(xw)))
+
+
+@pytest.mark.parametrize("make", [lambda: Sphere(0), lambda: Sphere(-1), lambda: Cylinder(0.05, 0),
+                                  lambda: Ellipsoid([0.1, 0.0, 0.1]), lambda: Ellipsoid([1, 2]),
+                                  lambda: RoundedBox([0.1, 0.1, 0.1], 0.2),
+                                  lambda: RoundedBox([0.1, 0.1, 0.1], 0.0),
+                                  lambda: Sphere(float("nan")),
+                                  lambda: Sphere(0.1, pose=np.diag([1.0, 1.0, -1.0, 1.0]))])
+def test_bad_shapes_are_typed_errors(make) -> None:
+    with pytest.raises(ShapeError):
+        make()
+
+
+def test_bad_points_are_typed_errors() -> None:
+    with pytest.raises(ShapeError):
+        Sphere(0.1).project([np.nan, 0, 0])
+    with pytest.raises(ShapeError):
+        Sphere(0.1).project([0, 0])
+    with pytest.raises(ShapeError):
+        RoundedBox([0.1, 0.1, 0.1], 0.01).point_at(0.0, 0.0)
