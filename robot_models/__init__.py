@@ -1,1 +1,2 @@
-"""Hand, arm and object models: URDFs loaded by Pinocchio, the paper's kinematic and object models."""
+"""Hand, arm and object models: URDFs loaded by Pinocchio; the paper's kinematic and object
+models."""

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from robot_models.errors import SpecError
+from robot_models.errors import ConfigurationError, SpecError
 from robot_models.urdf import frame_id
 
 Array = NDArray[np.float64]
@@ -126,7 +126,7 @@ class KinematicChain:
         """
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
         if Q.shape[1] != self.dof:
-            raise ValueError(f"Q must have {self.dof} columns, got shape {Q.shape}")
+            raise ConfigurationError(f"Q must have {self.dof} columns, got shape {Q.shape}")
         N = Q.shape[0]
         T0 = self._T_rootframe_rootjoint
         R = np.broadcast_to(T0[:3, :3], (N, 3, 3)).copy()
@@ -159,9 +159,7 @@ class KinematicChain:
 
 def _rodrigues(axis: Array, angles: Array) -> Array:
     """(N, 3, 3) rotations about one fixed unit axis by N angles."""
-    K = np.array(
-        [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
-    )
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
     s = np.sin(angles)[:, None, None]
     c = np.cos(angles)[:, None, None]
     return np.asarray(np.eye(3) + s * K + (1.0 - c) * (K @ K))
@@ -188,7 +186,9 @@ class ChainEvaluator:
     def _set(self, q_chain: Array) -> None:
         q_chain = np.asarray(q_chain, dtype=float)
         if q_chain.shape != (self.chain.dof,):
-            raise ValueError(f"expected {self.chain.dof} joint positions, got shape {q_chain.shape}")
+            raise ConfigurationError(
+                f"expected {self.chain.dof} joint positions, got shape {q_chain.shape}"
+            )
         self._q[self._qi] = q_chain
         pin.forwardKinematics(self.model, self.data, self._q)
         pin.updateFramePlacement(self.model, self.data, self.chain.tip_frame_id)
@@ -206,7 +206,10 @@ class ChainEvaluator:
         """(6, dof) Jacobian [linear; angular] of the tip frame's origin, in root axes."""
         self._set(q_chain)
         J = pin.computeFrameJacobian(
-            self.model, self.data, self._q, self.chain.tip_frame_id,
+            self.model,
+            self.data,
+            self._q,
+            self.chain.tip_frame_id,
             pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
         )
         J = np.asarray(J)[:, self._vi]

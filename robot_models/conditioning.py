@@ -42,7 +42,7 @@ def principal_axes(J: ArrayLike) -> tuple[Array, Array]:
     J = np.asarray(J, dtype=float)
     U, s, _ = np.linalg.svd(J, full_matrices=True)
     m = J.shape[-2]
-    sigma = np.zeros(J.shape[:-2] + (m,))
+    sigma = np.zeros((*J.shape[:-2], m))
     sigma[..., : s.shape[-1]] = s
     return sigma, U * sigma[..., None, :]
 
@@ -80,7 +80,10 @@ class Conditioning:
 
 
 def conditioning(
-    J: ArrayLike, theta: ArrayLike, theta_nom: ArrayLike, theta_min: ArrayLike,
+    J: ArrayLike,
+    theta: ArrayLike,
+    theta_nom: ArrayLike,
+    theta_min: ArrayLike,
     theta_max: ArrayLike,
 ) -> Conditioning:
     """All the paper's measures of one Jacobian at one configuration."""

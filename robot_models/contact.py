@@ -93,8 +93,7 @@ class PointContact:
         if edges < 3:
             raise ShapeError(f"a friction pyramid needs at least 3 edges, got {edges}")
         phi = 2 * np.pi * np.arange(edges) / edges
-        return np.vstack([np.ones(edges), self.friction * np.cos(phi),
-                          self.friction * np.sin(phi)])
+        return np.vstack([np.ones(edges), self.friction * np.cos(phi), self.friction * np.sin(phi)])
 
     def edge_wrenches(self, edges: int = 8) -> Array:
         """(6, k) wrenches of the pyramid's edges (each with unit normal force)."""
@@ -109,9 +108,9 @@ class PointContact:
         if edges < 3:
             raise ShapeError(f"a friction pyramid needs at least 3 edges, got {edges}")
         phi = 2 * np.pi * (np.arange(edges) + 0.5) / edges
-        return np.column_stack([
-            -self.friction * np.cos(np.pi / edges) * np.ones(edges), np.cos(phi), np.sin(phi)
-        ])
+        return np.column_stack(
+            [-self.friction * np.cos(np.pi / edges) * np.ones(edges), np.cos(phi), np.sin(phi)]
+        )
 
     def in_cone(self, f: ArrayLike, tol: float = 1e-9) -> bool:
         """Whether contact-coordinate force f lies in the exact friction cone."""

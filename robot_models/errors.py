@@ -40,5 +40,9 @@ class ModelUnavailableError(RobotModelError):
     """A known model whose URDF is not installed (e.g. example-robot-data missing)."""
 
 
+class ConfigurationError(RobotModelError, ValueError):
+    """A joint configuration of the wrong size or with non-finite entries."""
+
+
 class ShapeError(RobotModelError):
     """An object shape was given invalid parameters (non-positive sizes, bad pose)."""

@@ -52,8 +52,9 @@ class Finger:
     Positions are in palm-frame coordinates [m]; Jacobians are 3 x n [m/rad].
     """
 
-    def __init__(self, spec: FingerSpec, chain: KinematicChain, evaluator: ChainEvaluator,
-                 nominal: Array) -> None:
+    def __init__(
+        self, spec: FingerSpec, chain: KinematicChain, evaluator: ChainEvaluator, nominal: Array
+    ) -> None:
         self.spec = spec
         self.chain = chain
         self._eval = evaluator

@@ -43,7 +43,7 @@ class FingerSpec:
 
 @dataclass(frozen=True)
 class HandSpec:
-    """A hand: its palm (hand) frame, fingers, nominal joints [rad] and fingertip force limit [N]."""
+    """A hand: palm (hand) frame, fingers, nominal joints [rad], fingertip force limit [N]."""
 
     name: str
     urdf: str
@@ -106,8 +106,16 @@ def _nominal(data: Mapping[str, Any], where: str) -> dict[str, float]:
     return out
 
 
-_HAND_KEYS = {"name", "kind", "urdf", "palm_frame", "fingers", "nominal", "force_limit",
-              "description"}
+_HAND_KEYS = {
+    "name",
+    "kind",
+    "urdf",
+    "palm_frame",
+    "fingers",
+    "nominal",
+    "force_limit",
+    "description",
+}
 _ARM_KEYS = {"name", "kind", "urdf", "base_frame", "flange_frame", "nominal", "description"}
 
 
@@ -120,7 +128,9 @@ def parse_spec(data: Mapping[str, Any], source_dir: Path | None = None) -> HandS
     if kind == "hand":
         unknown = set(data) - _HAND_KEYS
         if unknown:
-            raise SpecError(f"{where}: unknown keys {sorted(unknown)}; allowed {sorted(_HAND_KEYS)}")
+            raise SpecError(
+                f"{where}: unknown keys {sorted(unknown)}; allowed {sorted(_HAND_KEYS)}"
+            )
         raw_fingers = data.get("fingers")
         if not isinstance(raw_fingers, Mapping) or not raw_fingers:
             raise SpecError(f"{where}: 'fingers' must name at least one finger")
@@ -180,7 +190,7 @@ def resolve_urdf_path(spec: HandSpec | ArmSpec) -> Path:
     from robot_models.errors import ModelUnavailableError
 
     if spec.urdf.startswith(ERD_PREFIX):
-        return example_robot_data_dir() / spec.urdf[len(ERD_PREFIX):]
+        return example_robot_data_dir() / spec.urdf[len(ERD_PREFIX) :]
     if spec.source_dir is None:
         raise ModelUnavailableError(f"spec {spec.name!r} has a relative URDF path and no folder")
     return spec.source_dir / spec.urdf

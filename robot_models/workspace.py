@@ -4,9 +4,12 @@ The finger's workspace (palm frame) is cut into cubic bins, 0.25 in (6.35 mm) by
 For every reachable bin the model records the joint configuration that maximizes the
 weighted manipulability index W(theta) prod sigma_i among those whose fingertip lies in the
 bin, and that maximum. It is built by a vectorized quasi-random (Sobol) sampling of joint
-space, then a batched random-search refinement of each bin's best sample that keeps its
-fingertip inside the bin. The result is cached on disk, keyed by the URDF's content, the finger and
-the build parameters.
+space, then a batched refinement of each bin's best sample that keeps its fingertip inside
+the bin: a random search, then an ascent along the finger's self-motion from the bin corner
+the index's gradient points to (the maximum over a bin usually lies on its boundary). The
+result is cached on disk, keyed by the URDF's content, the finger and the build parameters.
+benchmarks/workspace_density.py measures how close the per-bin maxima come to a local
+optimization in the bin (docs/workspace.md).
 
 On top of the bins the model gives
 
@@ -50,6 +53,7 @@ class BuildParameters:
     samples: int = 2**18  # joint-space samples (rounded up to a power of 2)
     refine_iterations: int = 30  # random-search iterations per bin (0: none)
     refine_proposals: int = 8  # perturbations per bin and iteration
+    polish_iterations: int = 20  # null-space ascent iterations per bin (0: none)
     seed: int = 0
     smoothing: float = 1.0  # Gaussian width of the field, in bins
 
@@ -76,21 +80,19 @@ class WorkspaceModel:
     smoothing: float
     build_time_s: float = 0.0
     samples: int = 0
-    _lut: dict[tuple[int, int, int], int] = field(default_factory=dict, repr=False,
-                                                  compare=False)
+    _lut: dict[tuple[int, int, int], int] = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self._lut:
-            self._lut.update({tuple(int(v) for v in b): i for i, b in enumerate(self.bins)})
+            self._lut.update({_key(b): i for i, b in enumerate(self.bins)})
 
     @property
     def centres(self) -> Array:
         """(K, 3) palm-frame centres of the reachable bins [m]."""
-        return (self.bins + 0.5) * self.resolution
+        return np.asarray((self.bins + 0.5) * self.resolution, dtype=np.float64)
 
     def bin_of(self, point: ArrayLike) -> tuple[int, int, int]:
-        b = np.floor(np.asarray(point, float) / self.resolution).astype(int)
-        return int(b[0]), int(b[1]), int(b[2])
+        return _key(np.floor(np.asarray(point, float) / self.resolution).astype(int))
 
     def row(self, point: ArrayLike) -> int | None:
         """Row of the bin holding ``point``, or None when that bin is unreachable."""
@@ -106,7 +108,7 @@ class WorkspaceModel:
 
     def _kernel(self, points: Array) -> tuple[Array, Array, float]:
         s = self.smoothing * self.resolution
-        d = points[:, None, :] - self.centres[None, :, :]  # (N, K, 3)
+        d: Array = points[:, None, :] - self.centres[None, :, :]  # (N, K, 3)
         k = np.exp(-np.sum(d * d, axis=-1) / (2 * s * s))
         c = self.resolution**3 / ((2 * np.pi) ** 1.5 * s**3)
         return d, k, c
@@ -134,13 +136,14 @@ class WorkspaceModel:
         best, best_d = None, np.inf
         r = np.arange(-search, search + 1)
         for off in np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3):
-            j = self._lut.get(tuple(int(v) for v in b + off))
+            j = self._lut.get(_key(b + off))
             if j is not None and (dd := float(off @ off)) < best_d:
                 best, best_d = j, dd
         return None if best is None else self.configs[best].copy()
 
-    def lookup(self, finger: Finger, point: ArrayLike, tol: float = 1e-7,
-               max_iterations: int = 100) -> LookupResult:
+    def lookup(
+        self, finger: Finger, point: ArrayLike, tol: float = 1e-7, max_iterations: int = 100
+    ) -> LookupResult:
         """Best configuration for a palm-frame point, refined to put the tip centre on it."""
         x = np.asarray(point, float)
         q0 = self.seed(x)
@@ -148,8 +151,9 @@ class WorkspaceModel:
             q0 = finger.nominal.copy()
         q = refine_to_point(finger, q0, x, tol=tol, max_iterations=max_iterations)
         err = float(np.linalg.norm(finger.fingertip(q) - x))
-        return LookupResult(q=q, reached=err <= tol * 10, error=err,
-                            index=finger.conditioning(q).index)
+        return LookupResult(
+            q=q, reached=err <= tol * 10, error=err, index=finger.conditioning(q).index
+        )
 
     # --- persistence ----------------------------------------------------------------------
     def save(self, path: Path) -> None:
@@ -158,10 +162,18 @@ class WorkspaceModel:
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         try:
             with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, finger=self.finger, resolution=self.resolution, bins=self.bins,
-                         configs=self.configs, index=self.index, smoothing=self.smoothing,
-                         build_time_s=self.build_time_s, samples=self.samples,
-                         version=FORMAT_VERSION)
+                np.savez(
+                    fh,
+                    finger=self.finger,
+                    resolution=self.resolution,
+                    bins=self.bins,
+                    configs=self.configs,
+                    index=self.index,
+                    smoothing=self.smoothing,
+                    build_time_s=self.build_time_s,
+                    samples=self.samples,
+                    version=FORMAT_VERSION,
+                )
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
@@ -174,20 +186,36 @@ class WorkspaceModel:
             with np.load(path, allow_pickle=False) as z:
                 if int(z["version"]) != FORMAT_VERSION:
                     return None
-                return cls(finger=str(z["finger"]), resolution=float(z["resolution"]),
-                           bins=z["bins"].astype(np.int64), configs=z["configs"],
-                           index=z["index"], smoothing=float(z["smoothing"]),
-                           build_time_s=float(z["build_time_s"]), samples=int(z["samples"]))
+                return cls(
+                    finger=str(z["finger"]),
+                    resolution=float(z["resolution"]),
+                    bins=z["bins"].astype(np.int64),
+                    configs=z["configs"],
+                    index=z["index"],
+                    smoothing=float(z["smoothing"]),
+                    build_time_s=float(z["build_time_s"]),
+                    samples=int(z["samples"]),
+                )
         except (OSError, KeyError, ValueError):
             return None
 
 
-def refine_to_point(finger: Finger, q0: Array, x: Array, tol: float = 1e-7,
-                    max_iterations: int = 100, damping: float = 1e-4) -> Array:
+def _key(b: NDArray[np.integer]) -> tuple[int, int, int]:
+    return int(b[0]), int(b[1]), int(b[2])
+
+
+def refine_to_point(
+    finger: Finger,
+    q0: Array,
+    x: Array,
+    tol: float = 1e-7,
+    max_iterations: int = 100,
+    damping: float = 1e-4,
+) -> Array:
     """Damped Newton steps, clipped to the joint limits, putting the tip centre on x."""
     q = finger.clip(q0)
     lam = damping
-    err = np.linalg.norm(finger.fingertip(q) - x)
+    err = float(np.linalg.norm(finger.fingertip(q) - x))
     for _ in range(max_iterations):
         if err <= tol:
             break
@@ -230,8 +258,15 @@ def _best_per_bin(keys: NDArray[np.int64], index: Array) -> tuple[NDArray[np.int
     return k[first], order[first]
 
 
-def _refine(finger: Finger, Q: Array, bins: NDArray[np.int64], h: float, iterations: int,
-            proposals: int, seed: int) -> tuple[Array, Array]:
+def _refine(
+    finger: Finger,
+    Q: Array,
+    bins: NDArray[np.int64],
+    h: float,
+    iterations: int,
+    proposals: int,
+    seed: int,
+) -> tuple[Array, Array]:
     """Batched (1 + lambda) evolution strategy per bin: perturb each bin's configuration
     ``proposals`` times, keep the best that raises the index with the tip still in the bin,
     and adapt the step (grow on success, shrink on failure).
@@ -261,45 +296,128 @@ def _refine(finger: Finger, Q: Array, bins: NDArray[np.int64], h: float, iterati
     return Q, f
 
 
-def build_workspace(hand: Hand, finger: str, params: BuildParameters | None = None,
-                    progress: Progress | None = None) -> WorkspaceModel:
+def _reach(finger: Finger, Q: Array, X: Array, iterations: int) -> Array:
+    """Batched damped Newton steps moving each tip toward its target X (joint-clipped)."""
+    eye = 1e-10 * np.eye(3)
+    for _ in range(iterations):
+        p, J = finger.batch(Q)
+        y = np.linalg.solve(J @ np.transpose(J, (0, 2, 1)) + eye, (X - p)[..., None])[..., 0]
+        Q = np.clip(Q + np.einsum("nji,nj->ni", J, y), finger.lower, finger.upper)
+    return Q
+
+
+def _polish(
+    finger: Finger, Q: Array, f: Array, bins: NDArray[np.int64], h: float, iterations: int
+) -> tuple[Array, Array]:
+    """Second refinement stage: the per-bin maximum usually lies on the bin's boundary.
+
+    Two candidates per bin: hold the tip where it is, or move it to the bin corner that the
+    index's task-space gradient points to; then ascend the index along the self-motion
+    (the Jacobian's null space) with the tip held, by directional finite differences.
+    """
+    K, n = Q.shape
+    lo, hi = bins * h, (bins + 1) * h
+    p, J = finger.batch(Q)
+    Jp = np.einsum(
+        "nji,njk->nik", J, np.linalg.inv(J @ np.transpose(J, (0, 2, 1)) + 1e-12 * np.eye(3))
+    )  # (K, n, 3) pseudo-inverse
+    eps = 1e-6
+
+    def slope(Qx: Array, D: Array) -> Array:
+        _, fp = finger.batch_index(np.clip(Qx + eps * D, finger.lower, finger.upper))
+        _, fm = finger.batch_index(np.clip(Qx - eps * D, finger.lower, finger.upper))
+        return np.asarray(fp - fm)
+
+    gx = np.stack([slope(Q, Jp[:, :, k]) for k in range(3)], axis=1)
+    margin = 1e-4 * h
+    X = np.concatenate([p, np.where(gx > 0, hi - margin, lo + margin)])
+    lo2, hi2 = np.concatenate([lo, lo]), np.concatenate([hi, hi])
+    Qs = _reach(finger, np.concatenate([Q, Q]), X, 5)
+    ps, fs = finger.batch_index(Qs)
+    fs = np.where(np.all((ps >= lo2) & (ps < hi2), axis=1), fs, -np.inf)
+    step = np.full(len(Qs), 0.05)  # [rad]
+    for _ in range(iterations):
+        _, Js = finger.batch(Qs)
+        N = np.linalg.svd(Js)[2][:, 3:, :]  # (2K, n - 3, n) null-space basis
+        g = np.stack([slope(Qs, N[:, k]) for k in range(N.shape[1])], axis=1)
+        d = np.einsum("mk,mkn->mn", g, N)
+        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+        C = _reach(finger, np.clip(Qs + step[:, None] * d, finger.lower, finger.upper), X, 2)
+        pc, fc = finger.batch_index(C)
+        ok = np.all((pc >= lo2) & (pc < hi2), axis=1) & (fc > fs)
+        Qs = np.where(ok[:, None], C, Qs)
+        fs = np.where(ok, fc, fs)
+        step = np.clip(np.where(ok, step * 1.5, step * 0.5), 1e-5, 0.3)
+    fs2, Qs2 = fs.reshape(2, K), Qs.reshape(2, K, n)
+    j = np.argmax(fs2, axis=0)
+    fb, Qb = fs2[j, np.arange(K)], Qs2[j, np.arange(K)]
+    better = fb > f
+    return np.where(better[:, None], Qb, Q), np.where(better, fb, f)
+
+
+def build_workspace(
+    hand: Hand, finger: str, params: BuildParameters | None = None, progress: Progress | None = None
+) -> WorkspaceModel:
     """Sample, bin and refine one finger's workspace (no cache)."""
     params = params or BuildParameters()
     f = hand.finger(finger)
     t0 = time.perf_counter()
-    say = progress or (lambda frac, msg: log.info("%s %s: %3.0f%% %s", hand.name, finger,
-                                                  100 * frac, msg))
+    say = progress or (
+        lambda frac, msg: log.info("%s %s: %3.0f%% %s", hand.name, finger, 100 * frac, msg)
+    )
     say(0.0, f"sampling {params.samples} configurations")
     Q = _samples(f, params.samples, params.seed)
     chunk = 1 << 15
     P = np.empty((len(Q), 3))
     F = np.empty(len(Q))
     for i in range(0, len(Q), chunk):
-        P[i:i + chunk], F[i:i + chunk] = f.batch_index(Q[i:i + chunk])
+        P[i : i + chunk], F[i : i + chunk] = f.batch_index(Q[i : i + chunk])
         say(0.6 * min(1.0, (i + chunk) / len(Q)), "sampling")
     keys = np.floor(P / params.resolution).astype(np.int64)
     bins, rows = _best_per_bin(keys, F)
     say(0.6, f"{len(bins)} reachable bins; refining")
     Qb, Fb = Q[rows], F[rows]
     if params.refine_iterations > 0:
-        Qb, Fb = _refine(f, Qb, bins, params.resolution, params.refine_iterations,
-                         params.refine_proposals, params.seed)
-    model = WorkspaceModel(finger=finger, resolution=params.resolution, bins=bins,
-                           configs=Qb, index=Fb, smoothing=params.smoothing,
-                           build_time_s=time.perf_counter() - t0, samples=len(Q))
+        Qb, Fb = _refine(
+            f,
+            Qb,
+            bins,
+            params.resolution,
+            params.refine_iterations,
+            params.refine_proposals,
+            params.seed,
+        )
+    if params.polish_iterations > 0:
+        say(0.8, "polishing on the bin boundaries")
+        Qb, Fb = _polish(f, Qb, Fb, bins, params.resolution, params.polish_iterations)
+    model = WorkspaceModel(
+        finger=finger,
+        resolution=params.resolution,
+        bins=bins,
+        configs=Qb,
+        index=Fb,
+        smoothing=params.smoothing,
+        build_time_s=time.perf_counter() - t0,
+        samples=len(Q),
+    )
     say(1.0, f"built in {model.build_time_s:.2f} s")
     return model
 
 
-def load_or_build(hand: Hand, finger: str, cache_dir: str | Path | None,
-                  params: BuildParameters | None = None,
-                  progress: Progress | None = None) -> WorkspaceModel:
+def load_or_build(
+    hand: Hand,
+    finger: str,
+    cache_dir: str | Path | None,
+    params: BuildParameters | None = None,
+    progress: Progress | None = None,
+) -> WorkspaceModel:
     """The cached model when the cache holds one for exactly this input, else a new build
     (then written to the cache). ``cache_dir=None`` disables the cache."""
     params = params or BuildParameters()
     if cache_dir is None:
         return build_workspace(hand, finger, params, progress)
-    path = Path(cache_dir) / f"workspace-{hand.name}-{finger}-{cache_key(hand, hand.finger(finger), params)}.npz"
+    key = cache_key(hand, hand.finger(finger), params)
+    path = Path(cache_dir) / f"workspace-{hand.name}-{finger}-{key}.npz"
     model = WorkspaceModel.load(path)
     if model is not None:
         return model
@@ -308,9 +426,13 @@ def load_or_build(hand: Hand, finger: str, cache_dir: str | Path | None,
     return model
 
 
-def hand_workspaces(hand: Hand, cache_dir: str | Path | None,
-                    params: BuildParameters | None = None,
-                    progress: Progress | None = None) -> dict[str, WorkspaceModel]:
+def hand_workspaces(
+    hand: Hand,
+    cache_dir: str | Path | None,
+    params: BuildParameters | None = None,
+    progress: Progress | None = None,
+) -> dict[str, WorkspaceModel]:
     """The workspace model of every finger of the hand."""
-    return {name: load_or_build(hand, name, cache_dir, params, progress)
-            for name in hand.finger_names}
+    return {
+        name: load_or_build(hand, name, cache_dir, params, progress) for name in hand.finger_names
+    }

@@ -21,39 +21,54 @@ class UsageError(Exception):
 
 
 def _models(args: argparse.Namespace) -> int:
-    rows = []
+    rows: list[dict[str, object]] = []
+    lines: list[str] = []
     for name, entry in sorted(hand_entries().items()):
         spec = entry.spec
-        assert isinstance(spec, HandSpec)
-        row = {"kind": "hand", "name": name, "source": entry.source,
-               "available": entry.available, "fingers": list(spec.finger_names),
-               "description": spec.description}
+        assert isinstance(spec, HandSpec)  # hand_entries() holds hand specs only
+        row: dict[str, object] = {
+            "kind": "hand",
+            "name": name,
+            "source": entry.source,
+            "available": entry.available,
+            "fingers": list(spec.finger_names),
+            "description": spec.description,
+        }
         if entry.available:
-            hand = load_hand(name)
-            row["dof"] = {f.name: f.dof for f in hand.fingers.values()}
+            row["dof"] = {f.name: f.dof for f in load_hand(name).fingers.values()}
         rows.append(row)
+        lines.append(
+            _line("hand", name, entry.source, ", ".join(spec.finger_names), entry.available)
+        )
     for name, entry in sorted(arm_entries().items()):
-        row = {"kind": "arm", "name": name, "source": entry.source,
-               "available": entry.available, "description": entry.spec.description}
-        if entry.available:
-            row["dof"] = load_arm(name).dof
+        row = {
+            "kind": "arm",
+            "name": name,
+            "source": entry.source,
+            "available": entry.available,
+            "description": entry.spec.description,
+        }
+        dof = load_arm(name).dof if entry.available else None
+        if dof is not None:
+            row["dof"] = dof
         rows.append(row)
-    if args.json:
-        print(json.dumps(rows, indent=2))
-    else:
-        for r in rows:
-            status = "" if r["available"] else "  (not installed: needs example-robot-data)"
-            detail = ", ".join(r["fingers"]) if r["kind"] == "hand" else f"{r.get('dof', '?')} dof"
-            print(f"{r['kind']:5} {r['name']:10} {r['source']:19} {detail}{status}")
+        lines.append(_line("arm", name, entry.source, f"{dof or '?'} dof", entry.available))
+    print(json.dumps(rows, indent=2) if args.json else "\n".join(lines))
     if args.workspace:
         _workspace(args.workspace)
     return 0
 
 
+def _line(kind: str, name: str, source: str, detail: str, available: bool) -> str:
+    missing = "" if available else "  (not installed: needs example-robot-data)"
+    return f"{kind:5} {name:10} {source:19} {detail}{missing}"
+
+
 def _workspace(names: Sequence[str]) -> None:
     settings = get_settings()
-    params = BuildParameters(resolution=settings.workspace_resolution,
-                             samples=settings.workspace_samples)
+    params = BuildParameters(
+        resolution=settings.workspace_resolution, samples=settings.workspace_samples
+    )
     unknown = [n for n in names if n not in hand_entries()]
     if unknown:
         raise UsageError(f"unknown hand {unknown[0]!r}; hands: {', '.join(sorted(hand_entries()))}")
@@ -62,15 +77,21 @@ def _workspace(names: Sequence[str]) -> None:
         for finger in hand.finger_names:
             t0 = time.perf_counter()
 
-            def show(frac: float, msg: str, finger: str = finger) -> None:
-                print(f"\r  {name}/{finger}: {100 * frac:3.0f}% {msg:<40}", end="",
-                      file=sys.stderr, flush=True)
+            def show(frac: float, msg: str, name: str = name, finger: str = finger) -> None:
+                print(
+                    f"\r  {name}/{finger}: {100 * frac:3.0f}% {msg:<40}",
+                    end="",
+                    file=sys.stderr,
+                    flush=True,
+                )
 
             model = load_or_build(hand, finger, settings.cache_dir, params, progress=show)
             print("", file=sys.stderr)
-            print(f"workspace {name}/{finger}: {len(model.bins)} bins, built in "
-                  f"{model.build_time_s:.2f} s, loaded in {time.perf_counter() - t0:.2f} s "
-                  f"(cache {settings.cache_dir})")
+            print(
+                f"workspace {name}/{finger}: {len(model.bins)} bins, built in "
+                f"{model.build_time_s:.2f} s, loaded in {time.perf_counter() - t0:.2f} s "
+                f"(cache {settings.cache_dir})"
+            )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -81,8 +102,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("models", help="list the bundled and installed hands and arms")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--workspace", nargs="+", metavar="HAND",
-                   help="also build (or load from the cache) the hands' workspace models")
+    p.add_argument(
+        "--workspace",
+        nargs="+",
+        metavar="HAND",
+        help="also build (or load from the cache) the hands' workspace models",
+    )
     p.set_defaults(run=_models)
     return parser
 

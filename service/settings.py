@@ -18,14 +18,18 @@ class Settings(BaseSettings):
 
     model_config = SettingsConfigDict(env_prefix="GRASP_SOCIETY_", extra="ignore")
 
-    cache_dir: Path = Field(default_factory=_default_cache,
-                            description="folder of cached workspace models")
-    database: Path = Field(default=Path("grasp-society.sqlite3"),
-                           description="SQLite file of plans and jobs")
-    workspace_resolution: float = Field(default=0.00635, gt=0, le=0.05,
-                                        description="workspace bin edge [m] (0.25 in)")
-    workspace_samples: int = Field(default=2**18, ge=2**8, le=2**22,
-                                   description="joint-space samples per finger")
+    cache_dir: Path = Field(
+        default_factory=_default_cache, description="folder of cached workspace models"
+    )
+    database: Path = Field(
+        default=Path("grasp-society.sqlite3"), description="SQLite file of plans and jobs"
+    )
+    workspace_resolution: float = Field(
+        default=0.00635, gt=0, le=0.05, description="workspace bin edge [m] (0.25 in)"
+    )
+    workspace_samples: int = Field(
+        default=2**18, ge=2**8, le=2**22, description="joint-space samples per finger"
+    )
 
 
 @cache

@@ -33,8 +33,9 @@ PLANAR_SPEC = {
 }
 
 
-def numerical_jacobian(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
-                       eps: float = 1e-6) -> np.ndarray:
+def numerical_jacobian(
+    f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, eps: float = 1e-6
+) -> np.ndarray:
     """Central differences of f at x; columns are d f / d x_j (f may return any shape)."""
     x = np.asarray(x, dtype=float)
     cols = []

@@ -9,17 +9,27 @@ from robot_models.arm import Arm
 from tests.helpers import numerical_jacobian
 
 # Corke & Armstrong-Helouvry standard DH: (d, a, alpha)
-PUMA_DH = [(0.0, 0.0, np.pi / 2), (0.0, 0.4318, 0.0), (0.15005, 0.0203, -np.pi / 2),
-           (0.4318, 0.0, np.pi / 2), (0.0, 0.0, -np.pi / 2), (0.0, 0.0, 0.0)]
+PUMA_DH = [
+    (0.0, 0.0, np.pi / 2),
+    (0.0, 0.4318, 0.0),
+    (0.15005, 0.0203, -np.pi / 2),
+    (0.4318, 0.0, np.pi / 2),
+    (0.0, 0.0, -np.pi / 2),
+    (0.0, 0.0, 0.0),
+]
 
 
 def dh(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
     """Standard DH: Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha)."""
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    return np.array([[ct, -st * ca, st * sa, a * ct],
-                     [st, ct * ca, -ct * sa, a * st],
-                     [0.0, sa, ca, d],
-                     [0.0, 0.0, 0.0, 1.0]])
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
 
 
 def _random_q(arm: Arm, rng) -> np.ndarray:
@@ -47,10 +57,10 @@ def test_puma_zero_configuration(puma: Arm) -> None:
 def test_puma_joint_limits(puma: Arm) -> None:
     """Joint limits of Corke's model, in radians."""
     deg = np.pi / 180
-    np.testing.assert_allclose(puma.lower, np.array([-160, -45, -225, -110, -100, -266]) * deg,
-                               atol=1e-5)
-    np.testing.assert_allclose(puma.upper, np.array([160, 225, 45, 170, 100, 266]) * deg,
-                               atol=1e-5)
+    np.testing.assert_allclose(
+        puma.lower, np.array([-160, -45, -225, -110, -100, -266]) * deg, atol=1e-5
+    )
+    np.testing.assert_allclose(puma.upper, np.array([160, 225, 45, 170, 100, 266]) * deg, atol=1e-5)
 
 
 def _angular_fd(arm: Arm, q: np.ndarray, eps: float = 1e-6) -> np.ndarray:
@@ -94,5 +104,11 @@ def test_arm_chains() -> None:
     panda = load_arm("panda")
     assert panda.joint_names == tuple(f"panda_joint{i}" for i in range(1, 8))
     ur5 = load_arm("ur5")
-    assert ur5.joint_names == ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
-                               "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
+    assert ur5.joint_names == (
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "wrist_1_joint",
+        "wrist_2_joint",
+        "wrist_3_joint",
+    )

@@ -23,7 +23,8 @@ def test_wrench_matrix_is_force_and_moment_about_the_centre() -> None:
     sp = c.point
     f = np.array([2.0, 0.3, -0.4])
     F = -f[0] * sp.normal + f[1] * sp.t1 + f[2] * sp.t2
-    np.testing.assert_allclose(c.wrench_matrix @ f, np.concatenate([F, np.cross(sp.position, F) / L]))
+    expected = np.concatenate([F, np.cross(sp.position, F) / L])
+    np.testing.assert_allclose(c.wrench_matrix @ f, expected)
     np.testing.assert_allclose(c.wrench_matrix @ f, wrench_of(F, sp.position, L))
 
 
@@ -50,8 +51,9 @@ def test_wrench_basis_is_orthonormal_and_spans_the_contact(mu: float, rank: int)
     np.testing.assert_allclose(wb.basis.T @ wb.basis, np.eye(rank), atol=1e-12)
     W = c.unit_wrenches
     np.testing.assert_allclose(wb.basis @ (wb.basis.T @ W), W, atol=1e-12)  # spans them
-    np.testing.assert_allclose(np.sort(wb.magnitudes)[::-1],
-                               np.linalg.svd(W, compute_uv=False)[:rank], atol=1e-12)
+    np.testing.assert_allclose(
+        np.sort(wb.magnitudes)[::-1], np.linalg.svd(W, compute_uv=False)[:rank], atol=1e-12
+    )
 
 
 def test_pyramid_edges_lie_on_the_cone_and_faces_are_inscribed() -> None:
@@ -86,22 +88,27 @@ def _smooth(shape, seed, n):
     return out
 
 
-@pytest.mark.parametrize("shape", [Sphere(0.04), Cylinder(), Ellipsoid([0.05, 0.03, 0.02])],
-                         ids=["sphere", "cylinder", "ellipsoid"])
+@pytest.mark.parametrize(
+    "shape",
+    [Sphere(0.04), Cylinder(), Ellipsoid([0.05, 0.03, 0.02])],
+    ids=["sphere", "cylinder", "ellipsoid"],
+)
 def test_derivative_wrenches_match_finite_differences(shape) -> None:
     """dG/ds_k (walk along t_k and project) and dG/du, dG/dv (walk in coordinates)."""
     for sp in _smooth(shape, 1, 15):
         c = PointContact(sp, 0.5, L)
         dG = c.derivative_wrench_matrices()
         for k, t in enumerate((sp.t1, sp.t2)):
-            def G_along(s: np.ndarray, t: np.ndarray = t) -> np.ndarray:
+
+            def G_along(s: np.ndarray, t: np.ndarray = t, sp=sp) -> np.ndarray:
                 return PointContact(shape.project(sp.position + s[0] * t), 0.5, L).wrench_matrix
 
-            np.testing.assert_allclose(numerical_jacobian(G_along, np.zeros(1))[..., 0], dG[k],
-                                       atol=1e-5)
+            np.testing.assert_allclose(
+                numerical_jacobian(G_along, np.zeros(1))[..., 0], dG[k], atol=1e-5
+            )
         dGuv = c.derivative_wrenches_uv()
 
-        def G_uv(uv: np.ndarray) -> np.ndarray:
+        def G_uv(uv: np.ndarray, sp=sp) -> np.ndarray:
             return PointContact(shape.point_at(*uv), 0.5, L).wrench_matrix
 
         num = numerical_jacobian(G_uv, np.array(sp.uv), eps=1e-7)
@@ -115,11 +122,13 @@ def test_box_derivative_wrenches_match_finite_differences() -> None:
         c = PointContact(sp, 0.5, L)
         dG = c.derivative_wrench_matrices()
         for k, t in enumerate((sp.t1, sp.t2)):
-            def G_along(s: np.ndarray, t: np.ndarray = t) -> np.ndarray:
+
+            def G_along(s: np.ndarray, t: np.ndarray = t, sp=sp) -> np.ndarray:
                 return PointContact(box.project(sp.position + s[0] * t), 0.5, L).wrench_matrix
 
-            np.testing.assert_allclose(numerical_jacobian(G_along, np.zeros(1))[..., 0], dG[k],
-                                       atol=1e-5)
+            np.testing.assert_allclose(
+                numerical_jacobian(G_along, np.zeros(1))[..., 0], dG[k], atol=1e-5
+            )
 
 
 @pytest.mark.parametrize("mu,L_", [(-0.1, L), (float("nan"), L), (0.5, 0.0), (0.5, -1.0)])

@@ -27,8 +27,9 @@ def test_hands_have_the_four_named_fingers(any_hand: Hand) -> None:
 def test_utah_chains_follow_the_urdf_tree(utah: Hand) -> None:
     """Chains are found from the tree: abduction then three flexions, per finger."""
     for name, f in utah.fingers.items():
-        assert f.joint_names == tuple(f"{name}_{j}" for j in
-                                      ("abduction", "proximal", "medial", "distal"))
+        assert f.joint_names == tuple(
+            f"{name}_{j}" for j in ("abduction", "proximal", "medial", "distal")
+        )
 
 
 def test_allegro_chains_follow_the_urdf_tree(allegro: Hand) -> None:
@@ -79,8 +80,7 @@ def test_utah_dimensions_are_those_documented(utah: Hand) -> None:
     f = utah.finger("index")
     np.testing.assert_allclose(f.fingertip(np.zeros(4)), [0.0, 0.03, 0.05 + 0.101], atol=1e-12)
     # Flexing the proximal joint by 90 deg points the finger along +x (toward the object).
-    np.testing.assert_allclose(f.fingertip([0, np.pi / 2, 0, 0]), [0.101, 0.03, 0.05],
-                               atol=1e-12)
+    np.testing.assert_allclose(f.fingertip([0, np.pi / 2, 0, 0]), [0.101, 0.03, 0.05], atol=1e-12)
     assert f.tip_radius == pytest.approx(0.0095)
 
 
@@ -100,25 +100,41 @@ def test_spec_naming_a_missing_frame_is_a_typed_error() -> None:
         Hand(PLANAR_TWO_LINK_URDF, parse_spec(dict(PLANAR_SPEC, palm_frame="hand")))  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("text", ["", "<robot", "<html><link name='a'/></html>",
-                                  "<robot name='x'></robot>",
-                                  "<robot name='x'><link name='a'/><joint name='j' type='revolute'>"
-                                  "<parent link='a'/><child link='missing'/></joint></robot>"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "",
+        "<robot",
+        "<html><link name='a'/></html>",
+        "<robot name='x'></robot>",
+        "<robot name='x'><link name='a'/><joint name='j' type='revolute'>"
+        "<parent link='a'/><child link='missing'/></joint></robot>",
+    ],
+)
 def test_malformed_urdf_is_a_typed_error(text: str) -> None:
     with pytest.raises(MalformedURDFError):
         Hand(text, parse_spec(PLANAR_SPEC))  # type: ignore[arg-type]
 
 
 def test_tip_that_is_not_below_the_palm_is_rejected() -> None:
-    bad = dict(PLANAR_SPEC, palm_frame="l2", fingers={"index": {"tip_frame": "l1",
-                                                                "tip_radius": 0.01}})
+    bad = dict(
+        PLANAR_SPEC, palm_frame="l2", fingers={"index": {"tip_frame": "l1", "tip_radius": 0.01}}
+    )
     with pytest.raises(SpecError):
         Hand(PLANAR_TWO_LINK_URDF, parse_spec(bad))  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("patch", [{"kind": "robot"}, {"fingers": {}}, {"force_limit": -1},
-                                   {"fingers": {"i": {"tip_frame": "tip", "tip_radius": 0}}},
-                                   {"nominal": {"j1": float("nan")}}, {"colour": "red"}])
+@pytest.mark.parametrize(
+    "patch",
+    [
+        {"kind": "robot"},
+        {"fingers": {}},
+        {"force_limit": -1},
+        {"fingers": {"i": {"tip_frame": "tip", "tip_radius": 0}}},
+        {"nominal": {"j1": float("nan")}},
+        {"colour": "red"},
+    ],
+)
 def test_malformed_spec_is_a_typed_error(patch: dict) -> None:
     with pytest.raises(SpecError):
         Hand(PLANAR_TWO_LINK_URDF, parse_spec(dict(PLANAR_SPEC, **patch)))  # type: ignore[arg-type]
@@ -142,5 +158,6 @@ def test_loading_from_files_equals_loading_by_name(tmp_path) -> None:
     assert load_spec(spec_file) == spec
     h = Hand.from_files(urdf, spec_file)
     q = np.array([0.1, 0.4, 0.5, 0.6])
-    np.testing.assert_allclose(h.finger("ring").fingertip(q),
-                               load_hand("utah_mit").finger("ring").fingertip(q))
+    np.testing.assert_allclose(
+        h.finger("ring").fingertip(q), load_hand("utah_mit").finger("ring").fingertip(q)
+    )

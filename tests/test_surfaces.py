@@ -1,4 +1,5 @@
-"""Analytic surfaces: projection, normals, tangent frames and every derivative vs finite differences."""
+"""Analytic surfaces: projection, normals, tangent frames, every derivative vs finite
+differences."""
 
 from __future__ import annotations
 
@@ -52,13 +53,16 @@ def test_offset_along_the_normal_projects_back(shape: Surface) -> None:
     """p + s n projects to p for small s of either sign (n is the outward normal)."""
     for x in _probe_points(shape, 50, 3):
         sp = shape.project(x)
-        near_rim = (abs(abs(sp.position[2]) - 0.1) < 2e-3
-                    and np.hypot(*sp.position[:2]) > Cylinder().radius - 2e-3)
+        near_rim = (
+            abs(abs(sp.position[2]) - 0.1) < 2e-3
+            and np.hypot(*sp.position[:2]) > Cylinder().radius - 2e-3
+        )
         if shape.kind == "cylinder" and near_rim:
             continue  # at the sharp rim an inward offset can cross to the other face
         for s in (1e-3, -1e-3):
-            np.testing.assert_allclose(shape.project(sp.position + s * sp.normal).position,
-                                       sp.position, atol=1e-10)
+            np.testing.assert_allclose(
+                shape.project(sp.position + s * sp.normal).position, sp.position, atol=1e-10
+            )
         assert shape.signed_distance(sp.position + 1e-3 * sp.normal) == pytest.approx(1e-3)
         assert shape.signed_distance(sp.position - 1e-3 * sp.normal) == pytest.approx(-1e-3)
 
@@ -79,8 +83,11 @@ def _smooth_points(shape: Surface, n: int, seed: int):
             continue
         if isinstance(shape, Cylinder):
             rho = np.hypot(*sp.position[:2])
-            if abs(abs(sp.position[2]) - shape.height / 2) < 2e-3 or (
-                    sp.patch != "side" and rho > shape.radius - 2e-3) or rho < 2e-3:
+            if (
+                abs(abs(sp.position[2]) - shape.height / 2) < 2e-3
+                or (sp.patch != "side" and rho > shape.radius - 2e-3)
+                or rho < 2e-3
+            ):
                 continue
         if isinstance(shape, RoundedBox):
             c = shape.half_extents - shape.edge_radius
@@ -96,7 +103,8 @@ def test_rates_along_tangents_match_finite_differences(shape: Surface) -> None:
     """Walking along t_k (then projecting): dp/ds = t_k, dn/ds, dt1/ds, dt2/ds as reported."""
     for sp in _smooth_points(shape, 25, 5):
         for k, t in enumerate((sp.t1, sp.t2)):
-            def walk(s: np.ndarray, t: np.ndarray = t) -> np.ndarray:
+
+            def walk(s: np.ndarray, t: np.ndarray = t, sp=sp) -> np.ndarray:
                 q = shape.project(sp.position + s[0] * t)
                 return np.concatenate([q.position, q.normal, q.t1, q.t2])
 
@@ -113,6 +121,7 @@ def test_rates_along_uv_match_finite_differences(name: str) -> None:
     shape = SHAPES[name]
     for sp in _smooth_points(shape, 25, 6):
         assert sp.uv is not None and sp.dp_duv is not None and sp.dn_duv is not None
+
         def at(uv: np.ndarray) -> np.ndarray:
             q = shape.point_at(*uv)
             return np.concatenate([q.position, q.normal])
@@ -161,8 +170,9 @@ def test_box_faces_edges_corners() -> None:
     assert np.allclose(face.shape_operator, 0)
     corner = b.project([1.0, 1.0, 1.0])
     assert corner.patch == "corner"
-    np.testing.assert_allclose(np.linalg.eigvalsh(corner.shape_operator), [0, 1 / 0.008,
-                                                                          1 / 0.008], atol=1e-9)
+    np.testing.assert_allclose(
+        np.linalg.eigvalsh(corner.shape_operator), [0, 1 / 0.008, 1 / 0.008], atol=1e-9
+    )
 
 
 def test_world_pose_round_trip() -> None:
@@ -173,15 +183,24 @@ def test_world_pose_round_trip() -> None:
     np.testing.assert_allclose(cyl.to_world(cyl.to_object(xw)), xw, atol=1e-15)
     # Distance is frame-independent.
     assert np.linalg.norm(cyl.to_world(sp.position) - xw) == pytest.approx(
-        np.linalg.norm(Cylinder().project(cyl.to_object(xw)).position - cyl.to_object(xw)))
+        np.linalg.norm(Cylinder().project(cyl.to_object(xw)).position - cyl.to_object(xw))
+    )
 
 
-@pytest.mark.parametrize("make", [lambda: Sphere(0), lambda: Sphere(-1), lambda: Cylinder(0.05, 0),
-                                  lambda: Ellipsoid([0.1, 0.0, 0.1]), lambda: Ellipsoid([1, 2]),
-                                  lambda: RoundedBox([0.1, 0.1, 0.1], 0.2),
-                                  lambda: RoundedBox([0.1, 0.1, 0.1], 0.0),
-                                  lambda: Sphere(float("nan")),
-                                  lambda: Sphere(0.1, pose=np.diag([1.0, 1.0, -1.0, 1.0]))])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: Sphere(0),
+        lambda: Sphere(-1),
+        lambda: Cylinder(0.05, 0),
+        lambda: Ellipsoid([0.1, 0.0, 0.1]),
+        lambda: Ellipsoid([1, 2]),
+        lambda: RoundedBox([0.1, 0.1, 0.1], 0.2),
+        lambda: RoundedBox([0.1, 0.1, 0.1], 0.0),
+        lambda: Sphere(float("nan")),
+        lambda: Sphere(0.1, pose=np.diag([1.0, 1.0, -1.0, 1.0])),
+    ],
+)
 def test_bad_shapes_are_typed_errors(make) -> None:
     with pytest.raises(ShapeError):
         make()

@@ -40,14 +40,16 @@ def test_best_configuration_reaches_its_bin(utah: Hand, index_model: WorkspaceMo
     assert np.all(index_model.configs >= f.lower) and np.all(index_model.configs <= f.upper)
 
 
-def test_best_index_beats_random_configurations(index_model: WorkspaceModel,
-                                                random_configs) -> None:
+def test_best_index_beats_random_configurations(
+    index_model: WorkspaceModel, random_configs
+) -> None:
     """The recorded maximum is >= the index of independent random configurations in its bin
     (for 99.5 % of them; the rest within 25 %)."""
     _, p, idx = random_configs
     rows = [index_model.row(x) for x in p]
-    pairs = np.array([(v, index_model.index[r]) for v, r in zip(idx, rows, strict=True)
-                      if r is not None])
+    pairs = np.array(
+        [(v, index_model.index[r]) for v, r in zip(idx, rows, strict=True) if r is not None]
+    )
     assert len(pairs) > 19000
     assert np.mean(pairs[:, 1] >= pairs[:, 0]) >= 0.995
     assert np.all(pairs[:, 1] >= pairs[:, 0] / 1.25)
@@ -86,13 +88,20 @@ def test_field_of_a_uniform_index_is_that_value_inside() -> None:
     """The kernel is normalized: a large block of bins of index 1 gives f = 1 at its middle."""
     r = np.arange(-6, 6)
     bins = np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
-    m = WorkspaceModel("x", 0.01, bins.astype(np.int64), np.zeros((len(bins), 1)),
-                       np.ones(len(bins)), smoothing=1.0)
+    m = WorkspaceModel(
+        "x",
+        0.01,
+        bins.astype(np.int64),
+        np.zeros((len(bins), 1)),
+        np.ones(len(bins)),
+        smoothing=1.0,
+    )
     assert m.field([[0.0, 0.0, 0.0]])[0] == pytest.approx(1.0, rel=1e-6)
 
 
-def test_lookup_hits_the_point_exactly(utah: Hand, index_model: WorkspaceModel,
-                                       random_configs) -> None:
+def test_lookup_hits_the_point_exactly(
+    utah: Hand, index_model: WorkspaceModel, random_configs
+) -> None:
     f = utah.finger("index")
     _, p, _ = random_configs
     for x in p[:30]:

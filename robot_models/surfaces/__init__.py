@@ -6,5 +6,12 @@ from robot_models.surfaces.cylinder import PAPER_RADIUS, Cylinder
 from robot_models.surfaces.ellipsoid import Ellipsoid
 from robot_models.surfaces.sphere import Sphere
 
-__all__ = ["PAPER_RADIUS", "Cylinder", "Ellipsoid", "RoundedBox", "Sphere", "Surface",
-           "SurfacePoint"]
+__all__ = [
+    "PAPER_RADIUS",
+    "Cylinder",
+    "Ellipsoid",
+    "RoundedBox",
+    "Sphere",
+    "Surface",
+    "SurfacePoint",
+]

@@ -172,11 +172,26 @@ class Surface(ABC):
 
     @staticmethod
     def _point(
-        p: Array, n: Array, S: Array, patch: str, uv: tuple[float, float] | None = None,
-        dp_duv: Array | None = None, dn_duv: Array | None = None,
+        p: Array,
+        n: Array,
+        S: Array,
+        patch: str,
+        uv: tuple[float, float] | None = None,
+        dp_duv: Array | None = None,
+        dn_duv: Array | None = None,
     ) -> SurfacePoint:
         t1, t2, dn_ds, dt1_ds, dt2_ds = tangent_frame(n, S)
         return SurfacePoint(
-            position=p, normal=n, t1=t1, t2=t2, shape_operator=S, dn_ds=dn_ds, dt1_ds=dt1_ds,
-            dt2_ds=dt2_ds, patch=patch, uv=uv, dp_duv=dp_duv, dn_duv=dn_duv,
+            position=p,
+            normal=n,
+            t1=t1,
+            t2=t2,
+            shape_operator=S,
+            dn_ds=dn_ds,
+            dt1_ds=dt1_ds,
+            dt2_ds=dt2_ds,
+            patch=patch,
+            uv=uv,
+            dp_duv=dp_duv,
+            dn_duv=dn_duv,
         )

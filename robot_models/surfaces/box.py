@@ -23,8 +23,9 @@ _PATCH = {1: "face", 2: "edge", 3: "corner"}
 class RoundedBox(Surface):
     kind = "box"
 
-    def __init__(self, half_extents: ArrayLike, edge_radius: float,
-                 pose: ArrayLike | None = None) -> None:
+    def __init__(
+        self, half_extents: ArrayLike, edge_radius: float, pose: ArrayLike | None = None
+    ) -> None:
         super().__init__(pose)
         e = np.asarray(half_extents, dtype=float).reshape(-1)
         if e.shape != (3,):

@@ -23,8 +23,9 @@ class Cylinder(Surface):
     kind = "cylinder"
     has_coordinates = True
 
-    def __init__(self, radius: float = PAPER_RADIUS, height: float = 0.2,
-                 pose: ArrayLike | None = None) -> None:
+    def __init__(
+        self, radius: float = PAPER_RADIUS, height: float = 0.2, pose: ArrayLike | None = None
+    ) -> None:
         super().__init__(pose)
         self.radius = positive(radius, "radius")
         self.height = positive(height, "height")
