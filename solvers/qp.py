@@ -1,0 +1,180 @@
+"""A quadratic program  min 1/2 x'Px + q'x  s.t.  l <= A x <= u  with a fixed pattern,
+solved by OSQP (built once, updated in place) or by Clarabel (as a conic program).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+from numpy.typing import ArrayLike, NDArray
+
+from solvers.conic import ConicProgram
+from solvers.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.template import SparseTemplate
+
+Array = NDArray[np.float64]
+
+_OSQP_STATUS = {
+    1: SolveStatus.OPTIMAL,
+    2: SolveStatus.INACCURATE,
+    3: SolveStatus.INFEASIBLE,
+    4: SolveStatus.INFEASIBLE,
+    5: SolveStatus.UNBOUNDED,
+    6: SolveStatus.UNBOUNDED,
+    7: SolveStatus.INACCURATE,  # max iterations
+    8: SolveStatus.TIME_LIMIT,
+    9: SolveStatus.ERROR,  # non-convex
+    10: SolveStatus.ERROR,
+    11: SolveStatus.ERROR,
+}
+
+
+@dataclass(frozen=True)
+class QPSolution:
+    x: Array
+    y: Array  # duals of the rows l <= A x <= u (OSQP's sign convention)
+    info: SolveInfo
+
+
+class QuadraticProgram:
+    """Row groups are equalities (A x = u) or ranges (l <= A x <= u); a block lies in one group.
+
+    Next to the OSQP form it keeps the same problem as a conic program for Clarabel, each
+    range group as two orthant blocks (u - A x >= 0, A x - l >= 0), filled in place too.
+    """
+
+    def __init__(self, n_vars: int) -> None:
+        self.n = n_vars
+        self.m = 0
+        self._groups: list[tuple[int, int, bool, int]] = []  # (first row, size, eq, conic row)
+        self._A_blocks: list[tuple[int, int, tuple[int, int]]] = []
+        self.A: SparseTemplate | None = None
+        self.P: SparseTemplate | None = None
+        self.q = np.zeros(n_vars)
+        self.l = np.zeros(0)
+        self.u = np.zeros(0)
+        self._osqp: osqp.OSQP | None = None
+        self._osqp_options: SolverOptions | None = None
+        self.conic = ConicProgram(n_vars)
+        self._conic_blocks: list[tuple[int, int | None]] = []
+        self._P_blocks: list[tuple[int, int, tuple[int, int]]] = []
+
+    def rows(self, size: int, equality: bool = False) -> int:
+        first = self.m
+        conic_row = self.conic.rows("zero" if equality else "nonneg",
+                                    size if equality else 2 * size)
+        self._groups.append((first, size, equality, conic_row))
+        self.m += size
+        return first
+
+    def _group(self, row: int, height: int) -> tuple[int, int, bool, int]:
+        for g in self._groups:
+            if g[0] <= row and row + height <= g[0] + g[1]:
+                return g
+        raise ValueError("a block must lie inside one row group")
+
+    def a_block(self, row: int, col: int, shape: tuple[int, int]) -> int:
+        first, size, eq, crow = self._group(row, shape[0])
+        r = crow + row - first
+        upper = self.conic.a_block(r, col, shape)
+        lower = None if eq else self.conic.a_block(r + size, col, shape)
+        self._conic_blocks.append((upper, lower))
+        self._A_blocks.append((row, col, shape))
+        return len(self._A_blocks) - 1
+
+    def p_block(self, row: int, col: int, shape: tuple[int, int]) -> int:
+        self._P_blocks.append((row, col, shape))
+        self.conic.p_block(row, col, shape)
+        return len(self._P_blocks) - 1
+
+    def finalize(self) -> None:
+        self.A = SparseTemplate((self.m, self.n))
+        for r, c, sh in self._A_blocks:
+            self.A.block(r, c, sh)
+        self.A.finalize()
+        self.P = SparseTemplate((self.n, self.n), upper_triangular=True)
+        for r, c, sh in self._P_blocks:
+            self.P.block(r, c, sh)
+        self.P.finalize()
+        self.conic.finalize()
+        self.l = np.zeros(self.m)
+        self.u = np.zeros(self.m)
+
+    def set_a(self, block: int, values: ArrayLike) -> None:
+        assert self.A is not None
+        v = np.asarray(values, dtype=float)
+        self.A.set(block, v)
+        upper, lower = self._conic_blocks[block]
+        self.conic.set_a(upper, v)
+        if lower is not None:
+            self.conic.set_a(lower, -v)
+
+    def set_p(self, block: int, values: ArrayLike) -> None:
+        assert self.P is not None
+        self.P.set(block, values)
+        self.conic.set_p(block, values)
+
+    def solve(self, options: SolverOptions) -> QPSolution:
+        if options.solver.lower() == "osqp":
+            return self._solve_osqp(options)
+        return self._solve_clarabel(options)
+
+    def _bounds(self) -> tuple[Array, Array]:
+        l, u = self.l.copy(), self.u.copy()
+        for first, size, eq, _ in self._groups:
+            if eq:
+                l[first:first + size] = u[first:first + size]
+        return l, u
+
+    def _solve_osqp(self, options: SolverOptions) -> QPSolution:
+        assert self.A is not None and self.P is not None
+        t0 = time.perf_counter()
+        l, u = self._bounds()
+        try:
+            if self._osqp is None or options != self._osqp_options:
+                self._osqp = osqp.OSQP()
+                kw: dict[str, object] = dict(
+                    verbose=False, eps_abs=max(options.tolerance, 1e-10),
+                    eps_rel=max(options.tolerance, 1e-10), max_iter=50 * options.max_iterations,
+                    polishing=True)
+                if options.time_limit_s is not None:
+                    kw["time_limit"] = options.time_limit_s
+                # OSQP writes updates into the arrays given to setup: hand it copies.
+                self._osqp.setup(self.P.matrix(), self.q.copy(), self.A.matrix(), l, u, **kw)
+                self._osqp_options = options
+            else:
+                self._osqp.update(q=self.q.copy(), l=l, u=u, Px=self.P.data(), Ax=self.A.data())
+            t1 = time.perf_counter()
+            res = self._osqp.solve()
+            bare = time.perf_counter() - t1
+        except Exception as exc:  # OSQPException, ValueError from bad data
+            self._osqp = None
+            info = SolveInfo(SolveStatus.ERROR, "osqp", 0, time.perf_counter() - t0,
+                             message=f"{type(exc).__name__}: {exc}")
+            return QPSolution(np.full(self.n, np.nan), np.full(self.m, np.nan), info)
+        status = _OSQP_STATUS.get(int(res.info.status_val), SolveStatus.ERROR)
+        x = np.asarray(res.x, dtype=float)
+        if status.usable and not np.all(np.isfinite(x)):
+            status = SolveStatus.ERROR
+        info = SolveInfo(status, "osqp", int(res.info.iter), bare,
+                         float(res.info.obj_val), message=str(res.info.status))
+        return QPSolution(x, np.asarray(res.y, dtype=float), info)
+
+    def _solve_clarabel(self, options: SolverOptions) -> QPSolution:
+        c = self.conic
+        c.q[:] = self.q
+        y = np.zeros(self.m)
+        for first, size, eq, crow in self._groups:
+            if eq:
+                c.b[crow:crow + size] = self.u[first:first + size]
+            else:
+                c.b[crow:crow + size] = self.u[first:first + size]
+                c.b[crow + size:crow + 2 * size] = -self.l[first:first + size]
+        sol = c.solve(options)
+        for first, size, eq, crow in self._groups:
+            z = sol.z[crow:crow + size]
+            y[first:first + size] = z if eq else z - sol.z[crow + size:crow + 2 * size]
+        return QPSolution(sol.x, y, sol.info)
