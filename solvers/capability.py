@@ -125,6 +125,12 @@ class WrenchCapability:
 
 def worst_status(infos: tuple[SolveInfo, ...] | list[SolveInfo]) -> SolveStatus:
     """The least favourable status of several solves (optimal only if all are)."""
-    order = [SolveStatus.OPTIMAL, SolveStatus.INACCURATE, SolveStatus.TIME_LIMIT,
-             SolveStatus.UNBOUNDED, SolveStatus.INFEASIBLE, SolveStatus.ERROR]
+    order = [
+        SolveStatus.OPTIMAL,
+        SolveStatus.INACCURATE,
+        SolveStatus.TIME_LIMIT,
+        SolveStatus.UNBOUNDED,
+        SolveStatus.INFEASIBLE,
+        SolveStatus.ERROR,
+    ]
     return max((i.status for i in infos), key=order.index, default=SolveStatus.OPTIMAL)

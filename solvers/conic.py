@@ -103,8 +103,11 @@ class ConicProgram:
 
     @property
     def cones(self) -> list[object]:
-        make = {"zero": clarabel.ZeroConeT, "nonneg": clarabel.NonnegativeConeT,
-                "soc": clarabel.SecondOrderConeT}
+        make = {
+            "zero": clarabel.ZeroConeT,
+            "nonneg": clarabel.NonnegativeConeT,
+            "soc": clarabel.SecondOrderConeT,
+        }
         return [make[k](n) for k, n in self._cones]
 
     # --- solve --------------------------------------------------------------------------
@@ -114,13 +117,19 @@ class ConicProgram:
         t0 = time.perf_counter()
         try:
             if self._solver is None or options != self._options:
-                self._solver = clarabel.DefaultSolver(self.P.matrix(), self.q.copy(),
-                                                      self.A.matrix(), self.b.copy(),
-                                                      self.cones, clarabel_settings(options))
+                self._solver = clarabel.DefaultSolver(
+                    self.P.matrix(),
+                    self.q.copy(),
+                    self.A.matrix(),
+                    self.b.copy(),
+                    self.cones,
+                    clarabel_settings(options),
+                )
                 self._options = options
             else:
-                self._solver.update(P=self.P.data(), q=self.q.copy(), A=self.A.data(),
-                                    b=self.b.copy())
+                self._solver.update(
+                    P=self.P.data(), q=self.q.copy(), A=self.A.data(), b=self.b.copy()
+                )
             t1 = time.perf_counter()
             sol = self._solver.solve()
             bare = time.perf_counter() - t1
@@ -128,18 +137,31 @@ class ConicProgram:
             if isinstance(exc, KeyboardInterrupt | SystemExit):
                 raise
             self._solver = None
-            info = SolveInfo(SolveStatus.ERROR, "clarabel", 0, time.perf_counter() - t0,
-                             message=f"{type(exc).__name__}: {exc}")
-            return ConicSolution(np.full(self.n, np.nan), np.full(self.m, np.nan),
-                                 np.full(self.m, np.nan), info)
+            info = SolveInfo(
+                SolveStatus.ERROR,
+                "clarabel",
+                0,
+                time.perf_counter() - t0,
+                message=f"{type(exc).__name__}: {exc}",
+            )
+            return ConicSolution(
+                np.full(self.n, np.nan), np.full(self.m, np.nan), np.full(self.m, np.nan), info
+            )
         status = _CLARABEL_STATUS.get(str(sol.status), SolveStatus.ERROR)
         x = np.asarray(sol.x, dtype=float)
         if not np.all(np.isfinite(x)) and status.usable:
             status = SolveStatus.ERROR
-        info = SolveInfo(status, "clarabel", int(sol.iterations), bare, float(sol.obj_val),
-                         message=str(sol.status))
-        return ConicSolution(x, np.asarray(sol.z, dtype=float), np.asarray(sol.s, dtype=float),
-                             info)
+        info = SolveInfo(
+            status,
+            "clarabel",
+            int(sol.iterations),
+            bare,
+            float(sol.obj_val),
+            message=str(sol.status),
+        )
+        return ConicSolution(
+            x, np.asarray(sol.z, dtype=float), np.asarray(sol.s, dtype=float), info
+        )
 
 
 def clarabel_settings(options: SolverOptions) -> clarabel.DefaultSettings:

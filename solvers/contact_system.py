@@ -73,8 +73,11 @@ class ContactSystem:
     @property
     def unit_wrenches(self) -> Array:
         """(6, 3n): every contact's unit normal and friction-scaled tangential wrenches."""
-        S = np.stack([np.diag([1.0, m, m]) for m in self.friction]) if self.n else np.zeros(
-            (0, 3, 3))
+        S = (
+            np.stack([np.diag([1.0, m, m]) for m in self.friction])
+            if self.n
+            else np.zeros((0, 3, 3))
+        )
         return np.concatenate(list(self.G @ S), axis=1) if self.n else np.zeros((6, 0))
 
     def wrench(self, forces: ArrayLike) -> Array:
@@ -84,12 +87,15 @@ class ContactSystem:
     def subset(self, keep: Sequence[int]) -> ContactSystem:
         keep = list(keep)
         return ContactSystem(
-            G=self.G[keep], friction=self.friction[keep], kind=self.kind,
+            G=self.G[keep],
+            friction=self.friction[keep],
+            kind=self.kind,
             A=self.A[keep] if self.kind == "ellipsoid" else self.A,
             B=tuple(self.B[i] for i in keep) if self.kind == "torque" else (),
             b=tuple(self.b[i] for i in keep) if self.kind == "torque" else (),
             points=self.points[keep] if len(self.points) else self.points,
-            torque_scale=self.torque_scale)
+            torque_scale=self.torque_scale,
+        )
 
 
 def normal_force_bound(f_max: float = 1.0) -> Array:
@@ -97,8 +103,9 @@ def normal_force_bound(f_max: float = 1.0) -> Array:
     return np.diag([1.0 / _positive(f_max, "f_max"), 0.0, 0.0])
 
 
-def ellipsoid_from_pcas(cond: Conditioning, R_object_palm: Array, contact: PointContact,
-                        f_max: float, sigma_ref: float) -> Array:
+def ellipsoid_from_pcas(
+    cond: Conditioning, R_object_palm: Array, contact: PointContact, f_max: float, sigma_ref: float
+) -> Array:
     """A of the finger's weighted-PCA ellipsoid, in the contact's force coordinates.
 
     Semi-axes a_k = f_max W sigma_k / sigma_ref along u_k (palm frame), held >= 1e-3 f_max;
@@ -111,8 +118,9 @@ def ellipsoid_from_pcas(cond: Conditioning, R_object_palm: Array, contact: Point
     return np.asarray(np.diag(1.0 / a) @ U.T @ contact.force_frame)
 
 
-def torque_polytope(J_palm: Array, weight: float, R_object_palm: Array, contact: PointContact,
-                    tau_max: float) -> tuple[Array, Array]:
+def torque_polytope(
+    J_palm: Array, weight: float, R_object_palm: Array, contact: PointContact, tau_max: float
+) -> tuple[Array, Array]:
     """B, b with |B f| <= b: joint torques J^T F (F in the palm frame) within W tau_max."""
     B = np.asarray(J_palm, float).T @ np.asarray(R_object_palm, float).T @ contact.force_frame
     b = np.full(B.shape[0], max(weight, 0.0) * _positive(tau_max, "tau_max"))
@@ -127,8 +135,13 @@ def object_only_system(contacts: Sequence[PointContact], f_max: float = 1.0) -> 
     return from_contacts(contacts, "ellipsoid", A=A)
 
 
-def from_contacts(contacts: Sequence[PointContact], kind: str, A: Array | None = None,
-                  B: Sequence[Array] = (), b: Sequence[Array] = ()) -> ContactSystem:
+def from_contacts(
+    contacts: Sequence[PointContact],
+    kind: str,
+    A: Array | None = None,
+    B: Sequence[Array] = (),
+    b: Sequence[Array] = (),
+) -> ContactSystem:
     scales = {c.torque_scale for c in contacts}
     if len(scales) != 1:
         raise SubproblemError("all contacts of a system must share one torque scale")

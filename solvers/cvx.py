@@ -31,13 +31,21 @@ def _solver_kwargs(name: str, options: SolverOptions) -> dict[str, object]:
     tol, tl = options.tolerance, options.time_limit_s
     kw: dict[str, object] = {}
     if name == "CLARABEL":
-        kw = {"tol_gap_abs": tol, "tol_gap_rel": tol, "tol_feas": tol,
-              "max_iter": options.max_iterations}
+        kw = {
+            "tol_gap_abs": tol,
+            "tol_gap_rel": tol,
+            "tol_feas": tol,
+            "max_iter": options.max_iterations,
+        }
         if tl:
             kw["time_limit"] = tl
     elif name == "OSQP":
-        kw = {"eps_abs": max(tol, 1e-10), "eps_rel": max(tol, 1e-10),
-              "max_iter": 50 * options.max_iterations, "polish": True}
+        kw = {
+            "eps_abs": max(tol, 1e-10),
+            "eps_rel": max(tol, 1e-10),
+            "max_iter": 50 * options.max_iterations,
+            "polish": True,
+        }
         if tl:
             kw["time_limit"] = tl
     elif name == "SCS":
@@ -56,19 +64,34 @@ def solve_cvxpy(problem: cp.Problem, options: SolverOptions) -> SolveInfo:
     name = options.solver.upper()
     t0 = time.perf_counter()
     if name not in cp.installed_solvers():
-        return SolveInfo(SolveStatus.ERROR, options.solver, message=(
-            f"solver {options.solver!r} is not installed; installed: {', '.join(installed())}"))
+        return SolveInfo(
+            SolveStatus.ERROR,
+            options.solver,
+            message=(
+                f"solver {options.solver!r} is not installed; installed: {', '.join(installed())}"
+            ),
+        )
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             problem.solve(solver=name, verbose=False, **_solver_kwargs(name, options))
     except (cp.error.SolverError, cp.error.DCPError, ValueError, ArithmeticError) as exc:
-        return SolveInfo(SolveStatus.ERROR, options.solver, 0, time.perf_counter() - t0,
-                         message=f"{type(exc).__name__}: {exc}")
+        return SolveInfo(
+            SolveStatus.ERROR,
+            options.solver,
+            0,
+            time.perf_counter() - t0,
+            message=f"{type(exc).__name__}: {exc}",
+        )
     status = _STATUS.get(problem.status, SolveStatus.ERROR)
     stats = problem.solver_stats
     value = problem.value
     objective = float(value) if value is not None and math.isfinite(float(value)) else math.nan
-    return SolveInfo(status, options.solver, int(getattr(stats, "num_iters", 0) or 0),
-                     float(getattr(stats, "solve_time", 0.0) or 0.0), objective,
-                     message=str(problem.status))
+    return SolveInfo(
+        status,
+        options.solver,
+        int(getattr(stats, "num_iters", 0) or 0),
+        float(getattr(stats, "solve_time", 0.0) or 0.0),
+        objective,
+        message=str(problem.status),
+    )

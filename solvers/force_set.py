@@ -24,8 +24,14 @@ class DirectForceSet:
     f_n >= m (interior forces, for force closure and the friction margin).
     """
 
-    def __init__(self, prog: ConicProgram, col: int, shape_key: tuple[object, ...],
-                 margin_col: int | None = None, capability: bool = True) -> None:
+    def __init__(
+        self,
+        prog: ConicProgram,
+        col: int,
+        shape_key: tuple[object, ...],
+        margin_col: int | None = None,
+        capability: bool = True,
+    ) -> None:
         n, kind, rows = shape_key
         self.capability = capability
         assert isinstance(n, int) and isinstance(rows, tuple)
@@ -66,7 +72,7 @@ class DirectForceSet:
             else:
                 B, b = system.B[i], system.b[i]
                 p.set_a(block, np.vstack([B, -B]))
-                p.b[r:r + 2 * len(b)] = np.concatenate([b, b])
+                p.b[r : r + 2 * len(b)] = np.concatenate([b, b])
         for block in self._plus_one:
             p.set_a(block, [[1.0]])
         for block in self._minus_one:
@@ -99,8 +105,9 @@ class CvxpyForceSet:
                 self.B[i].value = system.B[i]
                 self.b[i].value = system.b[i]
 
-    def constraints(self, f: list[cp.Variable], margin: cp.Variable | None = None,
-                    capability: bool = True) -> list:
+    def constraints(
+        self, f: list[cp.Variable], margin: cp.Variable | None = None, capability: bool = True
+    ) -> list:
         out = []
         for i in range(self.n):
             fi = f[i]

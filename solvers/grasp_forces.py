@@ -5,7 +5,7 @@ sum_i G_i f_i = w (e.g. w = [0, 0, m g, 0, 0, 0] holds an object of mass m again
 inside the friction cones and the fingers' capability sets, with one of two objectives:
 
 * ``min_internal``: minimize sum_i ||f_i||^2, the least-squeezing balancing forces;
-* ``max_margin``: maximize the friction margin m, every cone shrunk to
+* ``max_margin``: maximize the friction margin m >= 0, every cone shrunk to
   ||f_t|| <= mu f_n - m (and f_n >= m), the forces farthest from slipping.
 
 ``force_closure`` uses the same machinery without a load or capability: the contacts
@@ -44,8 +44,12 @@ class GraspForces:
 class GraspForceOptimization:
     """Built once per (shape, objective); ``solve`` re-solves for a new system and load."""
 
-    def __init__(self, shape_key: tuple[object, ...], objective: str = "min_internal",
-                 options: SolverOptions | None = None) -> None:
+    def __init__(
+        self,
+        shape_key: tuple[object, ...],
+        objective: str = "min_internal",
+        options: SolverOptions | None = None,
+    ) -> None:
         if objective not in OBJECTIVES:
             raise SubproblemError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
         self.shape_key, self.objective = shape_key, objective
@@ -65,11 +69,19 @@ class GraspForceOptimization:
         r = p.rows("zero", 6)
         self._balance_row = r
         self._g = [p.a_block(r, m + 3 * i, (6, 3)) for i in range(n)]
+        if self._uses_margin:  # m >= 0: forces stay inside the true cones
+            self._m_row = p.rows("nonneg", 1)
+            self._m_block = p.a_block(self._m_row, 0, (1, 1))
         if self.objective == "closure":
             rn = p.rows("nonneg", 1)  # 1 - sum f_n >= 0
             self._norm = (p.a_block(rn, m, (1, 3 * n)), rn)
-        self._fs = DirectForceSet(p, m, self.shape_key, margin_col=0 if m else None,
-                                  capability=self.objective != "closure")
+        self._fs = DirectForceSet(
+            p,
+            m,
+            self.shape_key,
+            margin_col=0 if m else None,
+            capability=self.objective != "closure",
+        )
         if self.objective == "min_internal":
             self._P = p.p_block(0, 0, (3 * n, 3 * n))
         p.finalize()
@@ -77,6 +89,7 @@ class GraspForceOptimization:
             p.set_p(self._P, 2.0 * np.eye(3 * n))
         else:
             p.q[0] = -1.0
+            p.set_a(self._m_block, [[-1.0]])
         if self.objective == "closure":
             blk, rn = self._norm
             p.set_a(blk, np.tile([1.0, 0.0, 0.0], n)[None, :])
@@ -90,7 +103,7 @@ class GraspForceOptimization:
         assert p is not None
         for i in range(self.n):
             p.set_a(self._g[i], system.G[i])
-        p.b[self._balance_row:self._balance_row + 6] = w
+        p.b[self._balance_row : self._balance_row + 6] = w
         self._fs.set(system)
         sol = p.solve(self.options)
         off = 1 if self._uses_margin else 0
@@ -108,6 +121,7 @@ class GraspForceOptimization:
                 obj = cp.Minimize(cp.sum([cp.sum_squares(fi) for fi in f]))
             else:
                 cons += fs.constraints(f, margin=m, capability=self.objective != "closure")
+                cons.append(m >= 0)
                 if self.objective == "closure":
                     cons.append(cp.sum([fi[0] for fi in f]) <= 1)
                 obj = cp.Maximize(m)
@@ -126,8 +140,9 @@ class GraspForceOptimization:
         return self._result(system, np.array([fi.value for fi in f]), info)
 
     def _result(self, system: ContactSystem, forces: Array, info: SolveInfo) -> GraspForces:
-        margin = float(np.min(system.friction * forces[:, 0]
-                              - np.linalg.norm(forces[:, 1:], axis=1)))
+        margin = float(
+            np.min(system.friction * forces[:, 0] - np.linalg.norm(forces[:, 1:], axis=1))
+        )
         return GraspForces(forces, margin, info, self.objective)
 
     def solve(self, system: ContactSystem, load: ArrayLike = (0, 0, 0, 0, 0, 0)) -> GraspForces:

@@ -67,8 +67,9 @@ def grasp_matrix_singular_values(system: ContactSystem) -> Array:
     return s
 
 
-def grasp_metrics(system: ContactSystem, edges: int = 8,
-                  options: SolverOptions | None = None) -> GraspMetrics:
+def grasp_metrics(
+    system: ContactSystem, edges: int = 8, options: SolverOptions | None = None
+) -> GraspMetrics:
     s = grasp_matrix_singular_values(system)
     rank = wrench_rank(system)
     margin = force_closure_margin(system, options) if rank == 6 else 0.0

@@ -64,8 +64,9 @@ class QuadraticProgram:
 
     def rows(self, size: int, equality: bool = False) -> int:
         first = self.m
-        conic_row = self.conic.rows("zero" if equality else "nonneg",
-                                    size if equality else 2 * size)
+        conic_row = self.conic.rows(
+            "zero" if equality else "nonneg", size if equality else 2 * size
+        )
         self._groups.append((first, size, equality, conic_row))
         self.m += size
         return first
@@ -126,7 +127,7 @@ class QuadraticProgram:
         l, u = self.l.copy(), self.u.copy()
         for first, size, eq, _ in self._groups:
             if eq:
-                l[first:first + size] = u[first:first + size]
+                l[first : first + size] = u[first : first + size]
         return l, u
 
     def _solve_osqp(self, options: SolverOptions) -> QPSolution:
@@ -137,9 +138,12 @@ class QuadraticProgram:
             if self._osqp is None or options != self._osqp_options:
                 self._osqp = osqp.OSQP()
                 kw: dict[str, object] = dict(
-                    verbose=False, eps_abs=max(options.tolerance, 1e-10),
-                    eps_rel=max(options.tolerance, 1e-10), max_iter=50 * options.max_iterations,
-                    polishing=True)
+                    verbose=False,
+                    eps_abs=max(options.tolerance, 1e-10),
+                    eps_rel=max(options.tolerance, 1e-10),
+                    max_iter=50 * options.max_iterations,
+                    polishing=True,
+                )
                 if options.time_limit_s is not None:
                     kw["time_limit"] = options.time_limit_s
                 # OSQP writes updates into the arrays given to setup: hand it copies.
@@ -152,15 +156,26 @@ class QuadraticProgram:
             bare = time.perf_counter() - t1
         except Exception as exc:  # OSQPException, ValueError from bad data
             self._osqp = None
-            info = SolveInfo(SolveStatus.ERROR, "osqp", 0, time.perf_counter() - t0,
-                             message=f"{type(exc).__name__}: {exc}")
+            info = SolveInfo(
+                SolveStatus.ERROR,
+                "osqp",
+                0,
+                time.perf_counter() - t0,
+                message=f"{type(exc).__name__}: {exc}",
+            )
             return QPSolution(np.full(self.n, np.nan), np.full(self.m, np.nan), info)
         status = _OSQP_STATUS.get(int(res.info.status_val), SolveStatus.ERROR)
         x = np.asarray(res.x, dtype=float)
         if status.usable and not np.all(np.isfinite(x)):
             status = SolveStatus.ERROR
-        info = SolveInfo(status, "osqp", int(res.info.iter), bare,
-                         float(res.info.obj_val), message=str(res.info.status))
+        info = SolveInfo(
+            status,
+            "osqp",
+            int(res.info.iter),
+            bare,
+            float(res.info.obj_val),
+            message=str(res.info.status),
+        )
         return QPSolution(x, np.asarray(res.y, dtype=float), info)
 
     def _solve_clarabel(self, options: SolverOptions) -> QPSolution:
@@ -169,12 +184,12 @@ class QuadraticProgram:
         y = np.zeros(self.m)
         for first, size, eq, crow in self._groups:
             if eq:
-                c.b[crow:crow + size] = self.u[first:first + size]
+                c.b[crow : crow + size] = self.u[first : first + size]
             else:
-                c.b[crow:crow + size] = self.u[first:first + size]
-                c.b[crow + size:crow + 2 * size] = -self.l[first:first + size]
+                c.b[crow : crow + size] = self.u[first : first + size]
+                c.b[crow + size : crow + 2 * size] = -self.l[first : first + size]
         sol = c.solve(options)
         for first, size, eq, crow in self._groups:
-            z = sol.z[crow:crow + size]
-            y[first:first + size] = z if eq else z - sol.z[crow + size:crow + 2 * size]
+            z = sol.z[crow : crow + size]
+            y[first : first + size] = z if eq else z - sol.z[crow + size : crow + 2 * size]
         return QPSolution(sol.x, y, sol.info)

@@ -59,6 +59,12 @@ class SolverOptions:
 
     @property
     def direct(self) -> bool:
+        """Whether a conic program (SOCP) takes the direct path: Clarabel only."""
+        return self.backend == "direct" and self.solver.lower() == "clarabel"
+
+    @property
+    def direct_qp(self) -> bool:
+        """Whether a QP takes the direct path: OSQP or Clarabel."""
         return self.backend == "direct" and self.solver.lower() in DIRECT_SOLVERS
 
 

@@ -27,8 +27,11 @@ class TaskSet:
         return int(self.wrenches.shape[0])
 
 
-def task_set(stability: ArrayLike, anticipated: ArrayLike = (0, 0, 0, 0, 0, 0),
-             R_object_world: ArrayLike | None = None) -> TaskSet:
+def task_set(
+    stability: ArrayLike,
+    anticipated: ArrayLike = (0, 0, 0, 0, 0, 0),
+    R_object_world: ArrayLike | None = None,
+) -> TaskSet:
     """The task set; ``R_object_world`` rotates a world-frame task into the object frame."""
     omega_r = np.asarray(stability, dtype=float)
     omega_t = np.asarray(anticipated, dtype=float)

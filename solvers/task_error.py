@@ -72,9 +72,14 @@ class TaskErrorResult:
 class TaskError:
     """Built once per (contact-system shape, task-set size); re-solved with new data."""
 
-    def __init__(self, shape_key: tuple[object, ...], n_tasks: int,
-                 options: SolverOptions | None = None, model: str = "socp",
-                 regularization: float = 1e-7) -> None:
+    def __init__(
+        self,
+        shape_key: tuple[object, ...],
+        n_tasks: int,
+        options: SolverOptions | None = None,
+        model: str = "socp",
+        regularization: float = 1e-7,
+    ) -> None:
         if model not in ERROR_MODELS:
             raise SubproblemError(f"error model must be one of {ERROR_MODELS}, got {model!r}")
         if n_tasks < 1:
@@ -99,8 +104,8 @@ class TaskError:
             self._g_blocks.append([p.a_block(r + 1, k * 3 * n + 3 * i, (6, 3)) for i in range(n)])
         self._force_sets = [DirectForceSet(p, k * 3 * n, self.shape_key) for k in range(K)]
         p.finalize()
-        p.q[K * 3 * n:] = 1.0
-        p.q[0:K * 3 * n:3] = self.reg  # every f_n
+        p.q[K * 3 * n :] = 1.0
+        p.q[0 : K * 3 * n : 3] = self.reg  # every f_n
         self._direct = p
 
     def _solve_direct(self, system: ContactSystem, tasks: TaskSet) -> TaskErrorResult:
@@ -115,11 +120,11 @@ class TaskError:
                 p.set_a(self._g_blocks[k][i], system.G[i])
             r = self._rows[k]
             p.b[r] = 0.0
-            p.b[r + 1:r + 7] = tasks.wrenches[k]
+            p.b[r + 1 : r + 7] = tasks.wrenches[k]
             self._force_sets[k].set(system)
         sol = p.solve(self.options)
-        forces = sol.x[:K * 3 * n].reshape(K, n, 3)
-        duals = np.array([sol.z[r + 1:r + 7] for r in self._rows])
+        forces = sol.x[: K * 3 * n].reshape(K, n, 3)
+        duals = np.array([sol.z[r + 1 : r + 7] for r in self._rows])
         return self._result(system, tasks, forces, duals, sol.info.objective, sol.info)
 
     # --- cvxpy path ---------------------------------------------------------------------
@@ -147,8 +152,9 @@ class TaskError:
             nan = np.full((self.K, self.n, 3), np.nan)
             return self._result(system, tasks, nan, np.full((self.K, 6), np.nan), np.nan, info)
         forces = np.array([[fi.value for fi in fk] for fk in f])
-        return self._result(system, tasks, forces, np.full((self.K, 6), np.nan), info.objective,
-                            info)
+        return self._result(
+            system, tasks, forces, np.full((self.K, 6), np.nan), info.objective, info
+        )
 
     # --- the paper's model --------------------------------------------------------------
     def _solve_paper(self, system: ContactSystem, tasks: TaskSet) -> TaskErrorResult:
@@ -163,21 +169,48 @@ class TaskError:
         mag = np.sign(proj) * np.minimum(cap, np.abs(proj))
         residuals = tasks.wrenches - mag @ bc.basis.T
         err = float(np.linalg.norm(residuals))
-        info = SolveInfo(status, self.options.solver, sum(i.iterations for i in bc.infos),
-                         sum(i.solve_time_s for i in bc.infos), err, "paper model")
+        info = SolveInfo(
+            status,
+            self.options.solver,
+            sum(i.iterations for i in bc.infos),
+            sum(i.solve_time_s for i in bc.infos),
+            err,
+            "paper model",
+        )
         K = self.K
-        return TaskErrorResult(err, residuals, np.full((K, self.n, 3), np.nan),
-                               np.full((K, 6), np.nan), err, info, "paper")
+        return TaskErrorResult(
+            err,
+            residuals,
+            np.full((K, self.n, 3), np.nan),
+            np.full((K, 6), np.nan),
+            err,
+            info,
+            "paper",
+        )
 
     # --- API ----------------------------------------------------------------------------
-    def _result(self, system: ContactSystem, tasks: TaskSet, forces: Array, duals: Array,
-                objective: float, info: SolveInfo) -> TaskErrorResult:
+    def _result(
+        self,
+        system: ContactSystem,
+        tasks: TaskSet,
+        forces: Array,
+        duals: Array,
+        objective: float,
+        info: SolveInfo,
+    ) -> TaskErrorResult:
         if info.status.usable:
             residuals = tasks.wrenches - np.einsum("nij,knj->ki", system.G, forces)
         else:
             residuals = np.full((self.K, 6), np.nan)
-        return TaskErrorResult(float(np.linalg.norm(residuals)), residuals, forces, duals,
-                               float(objective), info, "socp")
+        return TaskErrorResult(
+            float(np.linalg.norm(residuals)),
+            residuals,
+            forces,
+            duals,
+            float(objective),
+            info,
+            "socp",
+        )
 
     def solve(self, system: ContactSystem, tasks: TaskSet) -> TaskErrorResult:
         if system.shape_key != self.shape_key:

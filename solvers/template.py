@@ -32,8 +32,9 @@ class SparseTemplate:
         """Declare a dense block at (row, col); returns its id."""
         if self._perm is not None:
             raise RuntimeError("the template is finalized")
-        r, c = np.meshgrid(np.arange(row, row + shape[0]), np.arange(col, col + shape[1]),
-                           indexing="ij")
+        r, c = np.meshgrid(
+            np.arange(row, row + shape[0]), np.arange(col, col + shape[1]), indexing="ij"
+        )
         keep = None
         if self.upper:  # P: only the upper triangle is stored
             keep = (r <= c).ravel()
