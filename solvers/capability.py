@@ -114,7 +114,9 @@ class WrenchCapability:
     def along_basis(self, system: ContactSystem) -> BasisCapability:
         """Capabilities along +-b_j of the wrench space's orthonormal basis."""
         basis = wrench_space_basis(system)
-        plus, minus, infos = [], [], []
+        plus: list[float] = []
+        minus: list[float] = []
+        infos: list[SolveInfo] = []
         for j in range(basis.shape[1]):
             for sign, out in ((1.0, plus), (-1.0, minus)):
                 res = self.solve(system, sign * basis[:, j])

@@ -44,7 +44,7 @@ def _solver_kwargs(name: str, options: SolverOptions) -> dict[str, object]:
             "eps_abs": max(tol, 1e-10),
             "eps_rel": max(tol, 1e-10),
             "max_iter": 50 * options.max_iterations,
-            "polish": True,
+            "polish": False,
         }
         if tl:
             kw["time_limit"] = tl

@@ -55,7 +55,7 @@ class DirectForceSet:
                 r = prog.rows("soc", 4)
                 self._cap.append((prog.a_block(r + 1, c, (3, 3)), r))
             else:  # b -+ B f >= 0
-                k = int(rows[i])  # type: ignore[call-overload]
+                k = int(rows[i])
                 r = prog.rows("nonneg", 2 * k)
                 self._cap.append((prog.a_block(r, c, (2 * k, 3)), r))
 
@@ -91,8 +91,8 @@ class CvxpyForceSet:
         if kind == "ellipsoid":
             self.A = [cp.Parameter((3, 3), name=f"A{i}") for i in range(n)]
         else:
-            self.B = [cp.Parameter((int(rows[i]), 3), name=f"B{i}") for i in range(n)]  # type: ignore[call-overload]
-            self.b = [cp.Parameter(int(rows[i]), nonneg=True, name=f"b{i}") for i in range(n)]  # type: ignore[call-overload]
+            self.B = [cp.Parameter((int(rows[i]), 3), name=f"B{i}") for i in range(n)]
+            self.b = [cp.Parameter(int(rows[i]), nonneg=True, name=f"b{i}") for i in range(n)]
 
     def assign(self, system: ContactSystem) -> None:
         for i in range(self.n):

@@ -118,7 +118,9 @@ class GraspForceOptimization:
             cons = [fs.wrench(f) == w]
             if self.objective == "min_internal":
                 cons += fs.constraints(f)
-                obj = cp.Minimize(cp.sum([cp.sum_squares(fi) for fi in f]))
+                obj: cp.Minimize | cp.Maximize = cp.Minimize(
+                    cp.sum([cp.sum_squares(fi) for fi in f])
+                )
             else:
                 cons += fs.constraints(f, margin=m, capability=self.objective != "closure")
                 cons.append(m >= 0)

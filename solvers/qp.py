@@ -124,16 +124,16 @@ class QuadraticProgram:
         return self._solve_clarabel(options)
 
     def _bounds(self) -> tuple[Array, Array]:
-        l, u = self.l.copy(), self.u.copy()
+        lo, hi = self.l.copy(), self.u.copy()
         for first, size, eq, _ in self._groups:
             if eq:
-                l[first : first + size] = u[first : first + size]
-        return l, u
+                lo[first : first + size] = hi[first : first + size]
+        return lo, hi
 
     def _solve_osqp(self, options: SolverOptions) -> QPSolution:
         assert self.A is not None and self.P is not None
         t0 = time.perf_counter()
-        l, u = self._bounds()
+        lo, hi = self._bounds()
         try:
             if self._osqp is None or options != self._osqp_options:
                 self._osqp = osqp.OSQP()
@@ -142,15 +142,15 @@ class QuadraticProgram:
                     eps_abs=max(options.tolerance, 1e-10),
                     eps_rel=max(options.tolerance, 1e-10),
                     max_iter=50 * options.max_iterations,
-                    polishing=True,
+                    polishing=False,
                 )
                 if options.time_limit_s is not None:
                     kw["time_limit"] = options.time_limit_s
                 # OSQP writes updates into the arrays given to setup: hand it copies.
-                self._osqp.setup(self.P.matrix(), self.q.copy(), self.A.matrix(), l, u, **kw)
+                self._osqp.setup(self.P.matrix(), self.q.copy(), self.A.matrix(), lo, hi, **kw)
                 self._osqp_options = options
             else:
-                self._osqp.update(q=self.q.copy(), l=l, u=u, Px=self.P.data(), Ax=self.A.data())
+                self._osqp.update(q=self.q.copy(), l=lo, u=hi, Px=self.P.data(), Ax=self.A.data())
             t1 = time.perf_counter()
             res = self._osqp.solve()
             bare = time.perf_counter() - t1

@@ -1,0 +1,207 @@
+"""Hand-frame step (subproblem 5, QP; paper 2.2.5).
+
+The hand frame moves by a small twist xi = (v, w) [m, rad], expressed in the palm frame,
+while the contact sites stay where they are on the object; a fingertip at palm-frame point
+p_i then moves, in the palm frame, by dp_i = -(v + w x p_i) = M_i xi with
+M_i = [-I, [p_i]x]. The QP
+
+    minimize  1/2 xi' H xi + g' xi + eps sum ||dq_i||^2
+    s.t.      |v_j| <= trust_v, |w_j| <= trust_w,  J_i dq_i = M_i xi,  limits on q_i + dq_i
+
+takes H, g from one of two models:
+
+* ``conditioning_model``: before the Object Prerogative converges, raise sum_i log f_i(p_i)
+  of the fingers' workspace fields (log: the worst-conditioned finger counts most, moving
+  the hand toward all fingers being well conditioned);
+* ``task_model``: after, lower ||E(xi)||^2 ~ ||E0 + J_E xi||^2 given a Jacobian of the
+  task-error residuals with respect to the twist.
+
+``virtual_displacement_search`` is the paper's own method: try +- each of the six twist
+axes, keep the displacement that lowers the error most, none if none does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robot_models.transforms import skew
+from solvers.cvx import solve_cvxpy
+from solvers.errors import SubproblemError
+from solvers.qp import QuadraticProgram
+from solvers.reach import FingerReach, ReachRows, assign_cvxpy_reach, cvxpy_reach
+from solvers.status import SolveInfo, SolverOptions
+
+Array = NDArray[np.float64]
+
+
+def fingertip_motion(p_palm: ArrayLike) -> Array:
+    """M (3, 6): palm-frame fingertip displacement per unit hand twist, contacts fixed."""
+    return np.hstack([-np.eye(3), skew(np.asarray(p_palm, float))])
+
+
+def conditioning_model(
+    points: Array, fields: Array, gradients: Array, trust: float
+) -> tuple[Array, Array]:
+    """H, g raising sum_i log f_i: g = -sum_i M_i^T grad f_i / f_i and H = (|g| / trust) I,
+    so the unconstrained step has length ``trust`` along the steepest ascent."""
+    g = np.zeros(6)
+    for p, f, gr in zip(points, fields, gradients, strict=True):
+        g -= fingertip_motion(p).T @ (np.asarray(gr) / max(float(f), 1e-300))
+    scale = float(np.linalg.norm(g)) / trust if np.any(g) else 1.0
+    return scale * np.eye(6), g
+
+
+def task_model(E0: Array, J_E: Array, damping: float = 1e-6) -> tuple[Array, Array]:
+    """H, g of ||E0 + J_E xi||^2 + damping ||xi||^2 (E0 flattened residuals, J_E (., 6))."""
+    return 2 * (J_E.T @ J_E + damping * np.eye(6)), 2 * J_E.T @ E0
+
+
+@dataclass(frozen=True)
+class HandStepResult:
+    twist: Array  # (6,) (v [m], w [rad]) in the palm frame
+    joint_steps: tuple[Array, ...]
+    predicted_change: float  # 1/2 xi'H xi + g'xi
+    info: SolveInfo
+
+
+class HandStep:
+    """Built once per (finger dofs); fingers that hold no contact are left out."""
+
+    def __init__(
+        self, dofs: Sequence[int], options: SolverOptions | None = None, joint_damping: float = 1e-8
+    ) -> None:
+        self.dofs = tuple(int(d) for d in dofs)
+        if any(d <= 0 for d in self.dofs):
+            raise SubproblemError("every finger in a hand step needs at least one joint")
+        self.options = options or SolverOptions(solver="osqp")
+        self.eps = float(joint_damping)
+        self._qp: QuadraticProgram | None = None
+        self._cvx: tuple | None = None
+
+    def _build(self) -> QuadraticProgram:
+        nq = sum(self.dofs)
+        qp = QuadraticProgram(6 + nq)
+        self._P = qp.p_block(0, 0, (6, 6))
+        self._Pq = qp.p_block(6, 6, (nq, nq)) if nq else None
+        r = qp.rows(6)
+        self._box = qp.a_block(r, 0, (6, 6))
+        self._reach = []
+        col = 6
+        for n in self.dofs:
+            self._reach.append(ReachRows(qp, 0, 6, col, n))
+            col += n
+        qp.finalize()
+        self._qp = qp
+        return qp
+
+    def solve(
+        self,
+        H: ArrayLike,
+        g: ArrayLike,
+        reach: Sequence[FingerReach],
+        trust_v: float,
+        trust_w: float,
+    ) -> HandStepResult:
+        Hm = np.asarray(H, float)
+        gv = np.asarray(g, float)
+        if (
+            Hm.shape != (6, 6)
+            or gv.shape != (6,)
+            or not (np.all(np.isfinite(Hm)) and np.all(np.isfinite(gv)))
+        ):
+            raise SubproblemError("H must be a finite (6, 6) matrix and g a finite 6-vector")
+        if len(reach) != len(self.dofs) or any(
+            r.dof != n for r, n in zip(reach, self.dofs, strict=True)
+        ):
+            raise SubproblemError("reach data do not match the problem's finger dofs")
+        if any(r.M.shape != (3, 6) for r in reach):
+            raise SubproblemError("a hand step's reach maps need M of shape (3, 6)")
+        if not (trust_v > 0 and trust_w > 0):
+            raise SubproblemError("trust regions must be > 0")
+        Hm = 0.5 * (Hm + Hm.T)
+        trust = np.array([trust_v] * 3 + [trust_w] * 3)
+        if not self.options.direct_qp:
+            return self._solve_cvxpy(Hm, gv, reach, trust)
+        qp = self._qp or self._build()
+        qp.set_p(self._P, Hm)
+        if self._Pq is not None:
+            qp.set_p(self._Pq, 2 * self.eps * np.eye(sum(self.dofs)))
+        qp.q[:] = 0.0
+        qp.q[:6] = gv
+        qp.set_a(self._box, np.eye(6))
+        qp.l[:6], qp.u[:6] = -trust, trust
+        for rows, r in zip(self._reach, reach, strict=True):
+            rows.set(r)
+        sol = qp.solve(self.options)
+        return self._result(sol.x, Hm, gv, sol.info)
+
+    def _result(self, x: Array, H: Array, g: Array, info: SolveInfo) -> HandStepResult:
+        xi = x[:6]
+        dq, off = [], 6
+        for n in self.dofs:
+            dq.append(x[off : off + n])
+            off += n
+        change = float(0.5 * xi @ H @ xi + g @ xi) if info.status.usable else np.nan
+        return HandStepResult(xi, tuple(dq), change, info)
+
+    def build_cvxpy(self) -> cp.Problem:
+        if self._cvx is None:
+            xi = cp.Variable(6, name="xi")
+            Hh = cp.Parameter((6, 6), name="H_half")  # H = Hh' Hh (DPP-friendly quadratic)
+            g = cp.Parameter(6, name="g")
+            tr = cp.Parameter(6, nonneg=True, name="trust")
+            cons = [cp.abs(xi) <= tr]
+            dqs, params = [], []
+            for i, n in enumerate(self.dofs):
+                dq = cp.Variable(n, name=f"dq{i}")
+                c, P = cvxpy_reach(xi, dq, n, 6, f"r{i}")
+                cons += c
+                dqs.append(dq)
+                params.append(P)
+            obj = 0.5 * cp.sum_squares(Hh @ xi) + g @ xi
+            obj += sum(self.eps * cp.sum_squares(d) for d in dqs)
+            self._cvx = (cp.Problem(cp.Minimize(obj), cons), xi, Hh, g, tr, dqs, params)
+        return self._cvx[0]
+
+    def _solve_cvxpy(
+        self, H: Array, g: Array, reach: Sequence[FingerReach], trust: Array
+    ) -> HandStepResult:
+        prob = self.build_cvxpy()
+        assert self._cvx is not None
+        _, xi, Hh, gp, tr, dqs, params = self._cvx
+        w, V = np.linalg.eigh(H)
+        Hh.value = np.diag(np.sqrt(np.maximum(w, 0.0))) @ V.T
+        gp.value = g
+        tr.value = trust
+        for P, r in zip(params, reach, strict=True):
+            assign_cvxpy_reach(P, r)
+        info = solve_cvxpy(prob, self.options)
+        if not info.status.usable or xi.value is None:
+            x = np.full(6 + sum(self.dofs), np.nan)
+        else:
+            x = np.concatenate([xi.value, *[d.value for d in dqs]])
+        return self._result(x, H, g, info)
+
+
+def virtual_displacements(step_v: float, step_w: float) -> Array:
+    """(12, 6): +- each twist axis, translations by ``step_v`` [m], rotations ``step_w``."""
+    steps = np.array([step_v] * 3 + [step_w] * 3)
+    return np.concatenate([np.diag(steps), -np.diag(steps)])
+
+
+def virtual_displacement_search(
+    evaluate: Callable[[Array], float], current: float, step_v: float, step_w: float
+) -> tuple[Array | None, float]:
+    """The paper's search: the virtual displacement that reduces the error most, or None
+    (with the current error) when none improves it."""
+    best, best_value = None, current
+    for xi in virtual_displacements(step_v, step_w):
+        value = evaluate(xi)
+        if np.isfinite(value) and value < best_value:
+            best, best_value = xi, value
+    return best, best_value

@@ -1,0 +1,113 @@
+"""What a finger can follow, linearized: the fingertip displacement a step asks for must
+come from joint motions inside the joint limits, J dq = M step, q_min <= q + dq <= q_max.
+
+``FingerReach`` is the data; ``ReachRows`` writes it into a direct QuadraticProgram and
+``cvxpy_reach`` into a cvxpy problem.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+from numpy.typing import NDArray
+
+from solvers.errors import SubproblemError
+from solvers.qp import QuadraticProgram
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class FingerReach:
+    """J (3, n) fingertip Jacobian (palm frame), q (n,) and its limits (n,), and M (3, k):
+    the palm-frame fingertip displacement per unit of the k step variables it follows.
+    ``field_gradient`` (3,), ``field`` and ``field_floor`` optionally keep the tip in the
+    workspace model's reachable region: field + grad . dp >= floor."""
+
+    J: Array
+    q: Array
+    lower: Array
+    upper: Array
+    M: Array
+    field_gradient: Array | None = None
+    field: float = 0.0
+    field_floor: float = 0.0
+
+    def __post_init__(self) -> None:
+        n = self.q.shape[0]
+        if self.J.shape != (3, n) or self.lower.shape != (n,) or self.upper.shape != (n,):
+            raise SubproblemError("FingerReach: J must be (3, n), q and limits (n,)")
+        if self.M.shape[0] != 3:
+            raise SubproblemError("FingerReach: M must have 3 rows")
+        for a in (self.J, self.q, self.lower, self.upper, self.M):
+            if not np.all(np.isfinite(a)):
+                raise SubproblemError("FingerReach data must be finite")
+
+    @property
+    def dof(self) -> int:
+        return int(self.q.shape[0])
+
+
+class ReachRows:
+    """Rows of one finger in a QuadraticProgram: its step columns and its dq columns."""
+
+    def __init__(self, qp: QuadraticProgram, step_col: int, k: int, dq_col: int, n: int):
+        self.qp, self.n = qp, n
+        r = qp.rows(3, equality=True)  # J dq - M step = 0
+        self._eq_row = r
+        self._M = qp.a_block(r, step_col, (3, k))
+        self._J = qp.a_block(r, dq_col, (3, n))
+        r = qp.rows(n)  # q_min - q <= dq <= q_max - q
+        self._box_row = r
+        self._I = qp.a_block(r, dq_col, (n, n))
+        r = qp.rows(1)  # grad . M step >= floor - field
+        self._field_row = r
+        self._G = qp.a_block(r, step_col, (1, k))
+
+    def set(self, reach: FingerReach) -> None:
+        qp = self.qp
+        qp.set_a(self._M, -reach.M)
+        qp.set_a(self._J, reach.J)
+        qp.u[self._eq_row : self._eq_row + 3] = 0.0
+        qp.set_a(self._I, np.eye(self.n))
+        qp.l[self._box_row : self._box_row + self.n] = reach.lower - reach.q
+        qp.u[self._box_row : self._box_row + self.n] = reach.upper - reach.q
+        gM, lo = field_row(reach)
+        qp.set_a(self._G, gM[None, :])
+        # One-sided in effect: the upper bound exceeds anything a step of 1 m could reach
+        # (a finite, well-scaled bound: interior-point solvers dislike huge ones).
+        qp.l[self._field_row] = lo
+        qp.u[self._field_row] = abs(lo) + float(np.abs(gM).sum()) + 1.0
+
+
+def cvxpy_reach(
+    step: cp.Expression, dq: cp.Variable, n: int, k: int, name: str
+) -> tuple[list, dict[str, cp.Parameter]]:
+    """The same constraints over Parameters; returns them and the parameters to assign."""
+    P = {
+        "M": cp.Parameter((3, k), name=f"{name}_M"),
+        "J": cp.Parameter((3, n), name=f"{name}_J"),
+        "lo": cp.Parameter(n, name=f"{name}_lo"),
+        "hi": cp.Parameter(n, name=f"{name}_hi"),
+        "g": cp.Parameter(k, name=f"{name}_g"),
+        "floor": cp.Parameter(name=f"{name}_floor"),
+    }
+    cons = [P["J"] @ dq == P["M"] @ step, dq >= P["lo"], dq <= P["hi"], P["g"] @ step >= P["floor"]]
+    return cons, P
+
+
+def assign_cvxpy_reach(P: dict[str, cp.Parameter], reach: FingerReach) -> None:
+    P["M"].value = reach.M
+    P["J"].value = reach.J
+    P["lo"].value = reach.lower - reach.q
+    P["hi"].value = reach.upper - reach.q
+    P["g"].value, P["floor"].value = field_row(reach)
+
+
+def field_row(reach: FingerReach) -> tuple[Array, float]:
+    """(grad . M, floor - field): the linearized workspace row; (0, -1) when there is none."""
+    if reach.field_gradient is None:
+        return np.zeros(reach.M.shape[1]), -1.0
+    return np.asarray(reach.field_gradient @ reach.M), float(reach.field_floor - reach.field)
