@@ -3,9 +3,9 @@
 Tangent-plane steps delta_i = (delta_i1, delta_i2) [m] of the migrating contacts (along
 their t1, t2) that minimize the linearized residual of the task error: holding each task
 wrench's forces f^k fixed, moving contact i by delta_i changes e_k by
--sum_i sum_s delta_is (dG_is f_i^k), so with D_k the 6 x 2m matrix of those columns
+-sum_i sum_s delta_is (dG_is f_i^k): e_k + D_k delta with D_k = d e_k / d delta (6 x 2m)
 
-    minimize  sum_k ||e_k - D_k delta||^2 + rho ||delta||^2 + eps ||dq||^2
+    minimize  sum_k ||e_k + D_k delta||^2 + rho ||delta||^2 + eps ||dq||^2
     s.t.      |delta_is| <= trust,
               for a contact held by a finger: J dq = M delta_i, q_min <= q + dq <= q_max
               (and the workspace field's linearization above its floor).
@@ -112,7 +112,7 @@ class ObjectMigration:
         if self._Pq is not None:
             qp.set_p(self._Pq, 2 * self.eps * np.eye(sum(self.dofs)))
         qp.q[:] = 0.0
-        qp.q[: 2 * self.m] = -2 * np.einsum("kji,kj->i", D, e)
+        qp.q[: 2 * self.m] = 2 * np.einsum("kji,kj->i", D, e)
         qp.set_a(self._box, np.eye(2 * self.m))
         qp.l[: 2 * self.m] = -trust
         qp.u[: 2 * self.m] = trust
@@ -129,7 +129,7 @@ class ObjectMigration:
         for n in self.dofs:
             dq.append(x[off : off + n])
             off += n
-        pred = float(np.linalg.norm(e - D @ delta)) if info.status.usable else np.nan
+        pred = float(np.linalg.norm(e + D @ delta)) if info.status.usable else np.nan
         return MigrationStep(delta.reshape(self.m, 2), tuple(dq), pred, info)
 
     def build_cvxpy(self, K: int) -> cp.Problem:
@@ -150,7 +150,7 @@ class ObjectMigration:
                     cons += c
                 dqs.append(dq)
                 params.append(P)
-            obj = sum(cp.sum_squares(ep[k] - Dp[k] @ delta) for k in range(K))
+            obj = sum(cp.sum_squares(ep[k] + Dp[k] @ delta) for k in range(K))
             obj += self.rho * cp.sum_squares(delta)
             obj += sum(self.eps * cp.sum_squares(d) for d in dqs if d is not None)
             self._cvx = (K, cp.Problem(cp.Minimize(obj), cons), delta, Dp, ep, tr, dqs, params)

@@ -152,7 +152,7 @@ class QuadraticProgram:
             else:
                 self._osqp.update(q=self.q.copy(), l=lo, u=hi, Px=self.P.data(), Ax=self.A.data())
             t1 = time.perf_counter()
-            res = self._osqp.solve()
+            res = self._osqp.solve(raise_error=False)
             bare = time.perf_counter() - t1
         except Exception as exc:  # OSQPException, ValueError from bad data
             self._osqp = None
