@@ -1,1 +1,1 @@
-"""schemas layer of grasp-society."""
+"""Wire types (pydantic v2) of the grasp-society API and CLI; no numpy, no Pinocchio."""

@@ -8,12 +8,15 @@ import sys
 import time
 from collections.abc import Sequence
 
+from pydantic import ValidationError
+
 from robot_models.errors import RobotModelError
 from robot_models.hand import Hand
 from robot_models.registry import arm_entries, hand_entries, load_arm, load_hand
 from robot_models.spec import HandSpec
 from robot_models.workspace import BuildParameters, load_or_build
 from service.settings import get_settings
+from solvers.errors import SolversError
 
 
 class UsageError(Exception):
@@ -94,6 +97,36 @@ def _workspace(names: Sequence[str]) -> None:
             )
 
 
+def _read_json(path: str) -> object:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return json.load(fh)
+    except OSError as exc:
+        raise UsageError(f"cannot read {path}: {exc.strerror}") from exc
+    except json.JSONDecodeError as exc:
+        raise UsageError(f"{path} is not JSON: {exc}") from exc
+
+
+def _validation_message(exc: ValidationError) -> str:
+    first = exc.errors()[0]
+    where = ".".join(str(p) for p in first["loc"]) or "(body)"
+    more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+    return f"invalid request: {where}: {first['msg']}{more}"
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from schemas.analysis import AnalysisRequest
+    from service.convert import run_analysis
+
+    data = _read_json(args.request)
+    try:
+        request = AnalysisRequest.model_validate(data)
+    except ValidationError as exc:
+        raise UsageError(_validation_message(exc)) from exc
+    print(run_analysis(request).model_dump_json(indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="grasp-society",
@@ -109,6 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="also build (or load from the cache) the hands' workspace models",
     )
     p.set_defaults(run=_models)
+    p = sub.add_parser("analyze", help="evaluate a given grasp (JSON request) and print JSON")
+    p.add_argument("request", help="analysis request file (see examples/analysis_*.json)")
+    p.set_defaults(run=_analyze)
     return parser
 
 
@@ -117,7 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.run(args))
-    except (UsageError, RobotModelError) as exc:
+    except (UsageError, RobotModelError, SolversError) as exc:
         print(f"grasp-society: error: {exc}", file=sys.stderr)
         return 2
 

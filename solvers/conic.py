@@ -126,13 +126,15 @@ class ConicProgram:
                     clarabel_settings(options),
                 )
                 self._options = options
+                bare = 0.0
             else:
-                self._solver.update(
-                    P=self.P.data(), q=self.q.copy(), A=self.A.data(), b=self.b.copy()
-                )
+                P, q, A, b = self.P.data(), self.q.copy(), self.A.data(), self.b.copy()
+                t1 = time.perf_counter()
+                self._solver.update(P=P, q=q, A=A, b=b)
+                bare = time.perf_counter() - t1
             t1 = time.perf_counter()
             sol = self._solver.solve()
-            bare = time.perf_counter() - t1
+            bare += time.perf_counter() - t1
         except BaseException as exc:  # a Rust panic surfaces as a BaseException
             if isinstance(exc, KeyboardInterrupt | SystemExit):
                 raise

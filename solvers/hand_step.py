@@ -96,6 +96,9 @@ class HandStep:
             self._reach.append(ReachRows(qp, 0, 6, col, n))
             col += n
         qp.finalize()
+        qp.set_a(self._box, np.eye(6))  # constant blocks, written once
+        if self._Pq is not None:
+            qp.set_p(self._Pq, 2 * self.eps * np.eye(nq))
         self._qp = qp
         return qp
 
@@ -129,11 +132,8 @@ class HandStep:
             return self._solve_cvxpy(Hm, gv, reach, trust)
         qp = self._qp or self._build()
         qp.set_p(self._P, Hm)
-        if self._Pq is not None:
-            qp.set_p(self._Pq, 2 * self.eps * np.eye(sum(self.dofs)))
         qp.q[:] = 0.0
         qp.q[:6] = gv
-        qp.set_a(self._box, np.eye(6))
         qp.l[:6], qp.u[:6] = -trust, trust
         for rows, r in zip(self._reach, reach, strict=True):
             rows.set(r)

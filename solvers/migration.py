@@ -82,6 +82,9 @@ class ObjectMigration:
             else:
                 self._reach.append(None)
         qp.finalize()
+        qp.set_a(self._box, np.eye(m2))  # constant blocks, written once
+        if self._Pq is not None:
+            qp.set_p(self._Pq, 2 * self.eps * np.eye(nq))
         self._qp = qp
         return qp
 
@@ -107,13 +110,11 @@ class ObjectMigration:
         if not self.options.direct_qp:
             return self._solve_cvxpy(e, D, reach, trust)
         qp = self._qp or self._build()
-        H = 2 * (np.einsum("kji,kjl->il", D, D) + self.rho * np.eye(2 * self.m))
+        D2 = D.reshape(-1, 2 * self.m)  # stacked over the task wrenches
+        H = 2 * (D2.T @ D2 + self.rho * np.eye(2 * self.m))
         qp.set_p(self._Pd, H)
-        if self._Pq is not None:
-            qp.set_p(self._Pq, 2 * self.eps * np.eye(sum(self.dofs)))
         qp.q[:] = 0.0
-        qp.q[: 2 * self.m] = 2 * np.einsum("kji,kj->i", D, e)
-        qp.set_a(self._box, np.eye(2 * self.m))
+        qp.q[: 2 * self.m] = 2 * (D2.T @ e.reshape(-1))
         qp.l[: 2 * self.m] = -trust
         qp.u[: 2 * self.m] = trust
         for rows, r in zip(self._reach, reach, strict=True):

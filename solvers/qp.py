@@ -61,6 +61,7 @@ class QuadraticProgram:
         self.conic = ConicProgram(n_vars)
         self._conic_blocks: list[tuple[int, int | None]] = []
         self._P_blocks: list[tuple[int, int, tuple[int, int]]] = []
+        self._eq_mask: NDArray[np.bool_] | None = None
 
     def rows(self, size: int, equality: bool = False) -> int:
         first = self.m
@@ -106,17 +107,11 @@ class QuadraticProgram:
 
     def set_a(self, block: int, values: ArrayLike) -> None:
         assert self.A is not None
-        v = np.asarray(values, dtype=float)
-        self.A.set(block, v)
-        upper, lower = self._conic_blocks[block]
-        self.conic.set_a(upper, v)
-        if lower is not None:
-            self.conic.set_a(lower, -v)
+        self.A.set(block, values)
 
     def set_p(self, block: int, values: ArrayLike) -> None:
         assert self.P is not None
         self.P.set(block, values)
-        self.conic.set_p(block, values)
 
     def solve(self, options: SolverOptions) -> QPSolution:
         if options.solver.lower() == "osqp":
@@ -124,11 +119,13 @@ class QuadraticProgram:
         return self._solve_clarabel(options)
 
     def _bounds(self) -> tuple[Array, Array]:
-        lo, hi = self.l.copy(), self.u.copy()
-        for first, size, eq, _ in self._groups:
-            if eq:
-                lo[first : first + size] = hi[first : first + size]
-        return lo, hi
+        """(l, u) with l = u on the equality rows."""
+        if self._eq_mask is None:
+            mask = np.zeros(self.m, dtype=bool)
+            for first, size, eq, _ in self._groups:
+                mask[first : first + size] = eq
+            self._eq_mask = mask
+        return np.where(self._eq_mask, self.u, self.l), self.u.copy()
 
     def _solve_osqp(self, options: SolverOptions) -> QPSolution:
         assert self.A is not None and self.P is not None
@@ -149,11 +146,15 @@ class QuadraticProgram:
                 # OSQP writes updates into the arrays given to setup: hand it copies.
                 self._osqp.setup(self.P.matrix(), self.q.copy(), self.A.matrix(), lo, hi, **kw)
                 self._osqp_options = options
+                bare = 0.0
             else:
-                self._osqp.update(q=self.q.copy(), l=lo, u=hi, Px=self.P.data(), Ax=self.A.data())
+                q, Px, Ax = self.q.copy(), self.P.data(), self.A.data()
+                t1 = time.perf_counter()
+                self._osqp.update(q=q, l=lo, u=hi, Px=Px, Ax=Ax)  # refactors the KKT matrix
+                bare = time.perf_counter() - t1
             t1 = time.perf_counter()
             res = self._osqp.solve(raise_error=False)
-            bare = time.perf_counter() - t1
+            bare += time.perf_counter() - t1
         except Exception as exc:  # OSQPException, ValueError from bad data
             self._osqp = None
             info = SolveInfo(
@@ -179,7 +180,17 @@ class QuadraticProgram:
         return QPSolution(x, np.asarray(res.y, dtype=float), info)
 
     def _solve_clarabel(self, options: SolverOptions) -> QPSolution:
+        """The conic mirror is filled only here, so the OSQP path pays nothing for it."""
+        assert self.A is not None and self.P is not None
         c = self.conic
+        for i, (upper, lower) in enumerate(self._conic_blocks):
+            v = self.A.get(i)
+            c.set_a(upper, v)
+            if lower is not None:
+                c.set_a(lower, -v)
+        for i in range(len(self._P_blocks)):
+            full = self.P.get(i)
+            c.set_p(i, full)
         c.q[:] = self.q
         y = np.zeros(self.m)
         for first, size, eq, crow in self._groups:

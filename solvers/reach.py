@@ -65,21 +65,28 @@ class ReachRows:
         r = qp.rows(1)  # grad . M step >= floor - field
         self._field_row = r
         self._G = qp.a_block(r, step_col, (1, k))
+        self._constants_set = False
+        self._field_off = False
 
     def set(self, reach: FingerReach) -> None:
         qp = self.qp
         qp.set_a(self._M, -reach.M)
         qp.set_a(self._J, reach.J)
-        qp.u[self._eq_row : self._eq_row + 3] = 0.0
-        qp.set_a(self._I, np.eye(self.n))
+        if not self._constants_set:  # the template keeps them between solves
+            qp.u[self._eq_row : self._eq_row + 3] = 0.0
+            qp.set_a(self._I, np.eye(self.n))
+            self._constants_set = True
         qp.l[self._box_row : self._box_row + self.n] = reach.lower - reach.q
         qp.u[self._box_row : self._box_row + self.n] = reach.upper - reach.q
+        if reach.field_gradient is None and self._field_off:
+            return  # the inactive row (0 in [-1, 1]) is already in place
         gM, lo = field_row(reach)
         qp.set_a(self._G, gM[None, :])
         # One-sided in effect: the upper bound exceeds anything a step of 1 m could reach
         # (a finite, well-scaled bound: interior-point solvers dislike huge ones).
         qp.l[self._field_row] = lo
         qp.u[self._field_row] = abs(lo) + float(np.abs(gM).sum()) + 1.0
+        self._field_off = reach.field_gradient is None
 
 
 def cvxpy_reach(

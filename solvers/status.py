@@ -71,7 +71,8 @@ class SolverOptions:
 @dataclass(frozen=True)
 class SolveInfo:
     """What one solve reports: status, solver, iterations, objective, and ``solve_time_s``,
-    the wall-clock time [s] of the solver's own solve call (no data handling)."""
+    the wall-clock time [s] spent inside the solver library on a re-solve: its in-place
+    data update (OSQP refactors there) plus its solve call, no data handling of ours."""
 
     status: SolveStatus
     solver: str

@@ -68,6 +68,15 @@ class SparseTemplate:
         v = np.asarray(values, dtype=float).reshape(shape).ravel()
         self._values[s] = v if keep is None else v[keep]
 
+    def get(self, block_id: int) -> Array:
+        """A block's current dense values (zeros outside a triangular block's kept part)."""
+        s, shape, keep = self._slices[block_id]
+        if keep is None:
+            return np.asarray(self._values[s].reshape(shape))
+        out = np.zeros(shape[0] * shape[1])
+        out[keep] = self._values[s]
+        return out.reshape(shape)
+
     def data(self) -> Array:
         """The CSC data vector (a new array) in the template's fixed pattern."""
         assert self._perm is not None, "finalize() first"

@@ -24,20 +24,29 @@ from solvers.task import task_set
 from solvers.task_error import TaskError
 from tests.contacts import L
 
-PATHS = [SolverOptions(solver="osqp", tolerance=1e-9), SolverOptions(solver="clarabel"),
-         SolverOptions(backend="cvxpy")]
+PATHS = [
+    SolverOptions(solver="osqp", tolerance=1e-9),
+    SolverOptions(solver="clarabel"),
+    SolverOptions(backend="cvxpy"),
+]
 
 
 def _reach(rng, k: int, n: int = 4, width: float = 0.02) -> FingerReach:
-    return FingerReach(J=rng.normal(size=(3, n)) * 0.05, q=np.zeros(n),
-                       lower=-width * np.ones(n), upper=width * np.ones(n),
-                       M=rng.normal(size=(3, k)))
+    return FingerReach(
+        J=rng.normal(size=(3, n)) * 0.05,
+        q=np.zeros(n),
+        lower=-width * np.ones(n),
+        upper=width * np.ones(n),
+        M=rng.normal(size=(3, k)),
+    )
 
 
 def _two_site_problem():
     cyl = Cylinder()
-    cs = [PointContact(cyl.project([1, 0, 0.0]), 0.5, L),
-          PointContact(cyl.project([1, 0.3, 0.02]), 0.5, L)]
+    cs = [
+        PointContact(cyl.project([1, 0, 0.0]), 0.5, L),
+        PointContact(cyl.project([1, 0.3, 0.02]), 0.5, L),
+    ]
     T = task_set([1.0] * 6)
     s = object_only_system(cs)
     te = TaskError(s.shape_key, T.size)
@@ -122,8 +131,10 @@ def test_conditioning_model_climbs_an_analytic_field() -> None:
     f = np.array([field(p, c) for p, c in zip(pts, peaks, strict=True)])
     grads = np.array([-(p - c) / s2 * field(p, c) for p, c in zip(pts, peaks, strict=True)])
     H, g = conditioning_model(pts, f, grads, trust=0.002)
-    wide = [FingerReach(np.eye(3, 4), np.zeros(4), -np.ones(4), np.ones(4), fingertip_motion(p))
-            for p in pts]
+    wide = [
+        FingerReach(np.eye(3, 4), np.zeros(4), -np.ones(4), np.ones(4), fingertip_motion(p))
+        for p in pts
+    ]
     res = HandStep([4, 4]).solve(H, g, wide, trust_v=0.002, trust_w=0.02)
     new = pts + np.array([fingertip_motion(p) @ res.twist for p in pts])
     before = np.sum(np.log(f))
@@ -200,8 +211,9 @@ def test_rotation_vector_against_scipy() -> None:
     rng = np.random.default_rng(5)
     for _ in range(50):
         rv = Rotation.random(random_state=rng).as_rotvec()
-        np.testing.assert_allclose(rotation_vector(Rotation.from_rotvec(rv).as_matrix()), rv,
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            rotation_vector(Rotation.from_rotvec(rv).as_matrix()), rv, atol=1e-9
+        )
     near_pi = np.array([0.0, 0.0, np.pi - 1e-9])
     R = Rotation.from_rotvec(near_pi).as_matrix()
     assert np.linalg.norm(rotation_vector(R)) == pytest.approx(np.pi, abs=1e-6)

@@ -1,0 +1,136 @@
+"""The analysis request and response (``POST /v1/analyses``, ``grasp-society analyze``)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from schemas.common import (
+    MAX_CONTACTS,
+    MAX_JOINTS,
+    Finite,
+    Name,
+    NonNegative,
+    Pose,
+    Positive,
+    Vector3,
+    Vector6,
+    WireModel,
+)
+from schemas.objects import ObjectModel
+
+
+class Task(WireModel):
+    """Omega_R (magnitudes per degree of freedom, both senses) and Omega_T (the anticipated
+    load the fingers must exert), [N, N m]; in the object frame unless ``frame`` says world."""
+
+    stability: Annotated[list[NonNegative], Field(min_length=6, max_length=6)] = Field(
+        default_factory=lambda: [1.0] * 6
+    )
+    anticipated: Vector6 = Field(default_factory=lambda: [0.0] * 6)
+    frame: Literal["object", "world"] = "object"
+    torque_scale: Positive | None = None
+
+
+class ContactSpec(WireModel):
+    """A contact given by a world point (projected onto the object) or by a finger."""
+
+    position: Vector3 | None = None
+    finger: Name | None = None
+
+    @model_validator(mode="after")
+    def _one_of(self) -> ContactSpec:
+        if (self.position is None) == (self.finger is None):
+            raise ValueError("give exactly one of 'position' or 'finger'")
+        return self
+
+
+class AnalysisOptions(WireModel):
+    solver: Name = "clarabel"
+    error_model: Literal["socp", "paper"] = "socp"
+    capability: Literal["ellipsoid", "torque"] = "ellipsoid"
+
+
+class AnalysisRequest(WireModel):
+    object: ObjectModel
+    contacts: Annotated[list[ContactSpec], Field(min_length=1, max_length=MAX_CONTACTS)]
+    task: Task = Field(default_factory=Task)
+    friction: Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)] = 0.5
+    hand: Name | None = None
+    hand_pose: Pose | None = None
+    joints: Annotated[dict[Name, Finite], Field(max_length=MAX_JOINTS)] = Field(
+        default_factory=dict
+    )
+    force_limit: Positive | None = None
+    options: AnalysisOptions = Field(default_factory=AnalysisOptions)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> AnalysisRequest:
+        by_finger = [c for c in self.contacts if c.finger is not None]
+        if by_finger and len(by_finger) != len(self.contacts):
+            raise ValueError("contacts are all given by point or all by finger")
+        if by_finger and (self.hand is None or self.hand_pose is None):
+            raise ValueError("contacts given by finger need 'hand' and 'hand_pose'")
+        names = [c.finger for c in by_finger]
+        if len(set(names)) != len(names):
+            raise ValueError("a finger may hold one contact only")
+        return self
+
+
+class SurfaceCoordinates(WireModel):
+    u: Finite
+    v: Finite
+
+
+class ContactOut(WireModel):
+    finger: str | None
+    position: Vector3
+    normal: Vector3
+    surface: SurfaceCoordinates | None
+    force: Annotated[list[Finite | None], Field(min_length=3, max_length=3)]
+    gap: Finite
+
+
+class ConditioningOut(WireModel):
+    weight: Finite
+    index: Finite
+    singular_values: Annotated[list[Finite], Field(max_length=6)]
+
+
+class FingerOut(WireModel):
+    name: str
+    joints: dict[str, Finite]
+    conditioning: ConditioningOut
+
+
+class Metrics(WireModel):
+    task_error: Finite | None
+    error_vector: Annotated[list[Finite | None], Field(min_length=6, max_length=6)]
+    wrench_rank: int
+    epsilon: Finite
+    min_singular_value: Finite
+    isotropy: Finite
+    force_closure: bool
+
+
+class Forces(WireModel):
+    status: str
+    objective: Literal["min_internal", "max_margin"]
+    margin: Finite | None
+
+
+class SolverFigures(WireModel):
+    name: str
+    solves: int
+    solve_time_s: Finite
+    total_time_s: Finite
+
+
+class Analysis(WireModel):
+    status: str
+    metrics: Metrics
+    contacts: list[ContactOut]
+    fingers: list[FingerOut]
+    forces: Forces
+    solver: SolverFigures
