@@ -17,13 +17,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robot_models.arm import Arm
 from robot_models.hand import Finger
+from solvers.cvx import solve_cvxpy
 from solvers.errors import SubproblemError
-from solvers.qp import QuadraticProgram
+from solvers.qp import QPSolution, QuadraticProgram
 from solvers.status import SolveInfo, SolverOptions, SolveStatus
 
 Array = NDArray[np.float64]
@@ -53,6 +55,27 @@ class DifferentialIK:
         qp.finalize()
         qp.set_a(self._box, np.eye(dof))
         self._qp = qp
+        self._cvx: tuple | None = None
+
+    def build_cvxpy(self) -> cp.Problem:
+        """The same QP over cvxpy Parameters (DPP)."""
+        if self._cvx is None:
+            dq = cp.Variable(self.dof, name="dq")
+            J = cp.Parameter((self.task_dim, self.dof), name="J")
+            e = cp.Parameter(self.task_dim, name="e")
+            wpref = cp.Parameter(self.dof, name="w_pref")  # w * dq_pref, one parameter (DPP)
+            w = cp.Parameter(nonneg=True, name="w")
+            lam = cp.Parameter(nonneg=True, name="lam")
+            lo, hi = cp.Parameter(self.dof, name="lo"), cp.Parameter(self.dof, name="hi")
+            obj = (
+                cp.sum_squares(J @ dq - e)
+                + lam * cp.sum_squares(dq)
+                + w * cp.sum_squares(dq)
+                - 2 * (wpref @ dq)
+            )
+            prob = cp.Problem(cp.Minimize(obj), [dq >= lo, dq <= hi])
+            self._cvx = (prob, dq, J, e, wpref, w, lam, lo, hi)
+        return self._cvx[0]
 
     def step(
         self,
@@ -74,7 +97,20 @@ class DifferentialIK:
         qp.u[:] = np.minimum(upper - q, max_step)
         if self.options.direct_qp:
             return qp.solve(self.options)
-        return qp.solve(SolverOptions(solver="clarabel", tolerance=self.options.tolerance))
+        prob = self.build_cvxpy()
+        assert self._cvx is not None
+        _, dq, Jp, ep, pp, wp, lp, lo, hi = self._cvx
+        Jp.value, ep.value = J, e
+        pp.value = W * pref if pref is not None else np.zeros(self.dof)
+        wp.value, lp.value = W, damping
+        lo.value, hi.value = qp.l.copy(), qp.u.copy()
+        info = solve_cvxpy(prob, self.options)
+        x = (
+            np.asarray(dq.value, float)
+            if info.status.usable and dq.value is not None
+            else np.full(self.dof, np.nan)
+        )
+        return QPSolution(x, np.full(self.dof, np.nan), info)
 
     def run(
         self,

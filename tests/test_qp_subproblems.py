@@ -217,3 +217,48 @@ def test_rotation_vector_against_scipy() -> None:
     near_pi = np.array([0.0, 0.0, np.pi - 1e-9])
     R = Rotation.from_rotvec(near_pi).as_matrix()
     assert np.linalg.norm(rotation_vector(R)) == pytest.approx(np.pi, abs=1e-6)
+
+
+def test_ik_step_paths_agree(utah) -> None:
+    from solvers.ik import DifferentialIK
+
+    f = utah.finger("ring")
+    q = f.nominal
+    J, e = f.jacobian(q), np.array([2e-3, -1e-3, 3e-3])
+    pref = np.array([0.01, -0.02, 0.0, 0.01])
+    steps = []
+    for opt in PATHS:
+        sol = DifferentialIK(4, 3, opt).step(J, e, q, f.lower, f.upper, 0.05, 1e-6, pref, 1e-2)
+        assert sol.info.status == SolveStatus.OPTIMAL
+        steps.append(sol.x)
+    for s in steps[1:]:
+        np.testing.assert_allclose(s, steps[0], atol=1e-6)
+
+
+def test_finger_ik_through_cvxpy_reaches_too(utah) -> None:
+    f = utah.finger("index")
+    x = f.fingertip(f.nominal + 0.1)
+    res = finger_ik(f, x, options=SolverOptions(backend="cvxpy"), condition=False)
+    assert res.converged
+
+
+def test_qp_cvxpy_problems_are_dpp() -> None:
+    from solvers.ik import DifferentialIK
+
+    assert ObjectMigration([0, 4]).build_cvxpy(12).is_dpp()
+    assert HandStep([4, 3]).build_cvxpy().is_dpp()
+    assert DifferentialIK(4, 3).build_cvxpy().is_dpp()
+
+
+def test_a_tiny_time_limit_is_a_status_not_an_exception() -> None:
+    rng = np.random.default_rng(0)
+    from tests.contacts import random_system
+
+    s = random_system(rng, 4)
+    T = task_set([1.0] * 6)
+    res = TaskError(s.shape_key, T.size, SolverOptions(time_limit_s=1e-9)).solve(s, T)
+    assert res.info.status == SolveStatus.TIME_LIMIT
+    qp = ObjectMigration([0], SolverOptions(solver="osqp", time_limit_s=1e-9))
+    _, _, _, _, r, dG = _two_site_problem()
+    st = qp.solve(r.residuals, residual_jacobians(r, dG, [1]), [None], 0.01)
+    assert st.info.status in (SolveStatus.TIME_LIMIT, SolveStatus.OPTIMAL)
