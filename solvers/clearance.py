@@ -1,0 +1,89 @@
+"""The hand kept clear of the object: distances between the hand's collision geometry
+(Pinocchio's geometry model of the URDF) and the object, computed by coal.
+
+Geometry is grouped by finger (bodies on the finger's chain) and ``palm`` (the rest). The
+distal body of a finger that holds a contact (the links on its last joint: the fingertip
+sphere and the distal phalanx) is where it is meant to touch, so it is left out of that
+finger's clearance. A rounded box is checked as its enclosing box (conservative).
+"""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from robot_models.hand import Hand
+from robot_models.spec import ERD_PREFIX, example_robot_data_dir
+from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
+from robot_models.transforms import inverse
+from solvers.errors import SubproblemError
+from solvers.state import GraspState
+
+Array = NDArray[np.float64]
+
+
+def object_shape(surface: Surface) -> coal.CollisionGeometry:
+    if isinstance(surface, Cylinder):
+        return coal.Cylinder(surface.radius, surface.height)
+    if isinstance(surface, Sphere):
+        return coal.Sphere(surface.radius)
+    if isinstance(surface, Ellipsoid):
+        return coal.Ellipsoid(*surface.semi_axes)
+    if isinstance(surface, RoundedBox):
+        return coal.Box(*(2 * surface.half_extents))
+    raise SubproblemError(f"no collision shape for a {surface.kind}")
+
+
+class HandClearance:
+    def __init__(self, hand: Hand) -> None:
+        self.hand = hand
+        dirs = []
+        if hand.spec.urdf.startswith(ERD_PREFIX):
+            dirs = [str(example_robot_data_dir().parent.parent)]
+        self.geom = pin.buildGeomFromUrdfString(hand.model, hand.urdf_xml,
+                                                pin.GeometryType.COLLISION, package_dirs=dirs)
+        self.gdata = self.geom.createData()
+        self.data = hand.model.createData()
+        pin.framesForwardKinematics(hand.model, self.data, hand.q_nominal)
+        T_root_palm = np.asarray(self.data.oMf[hand.palm_frame_id].homogeneous)
+        self._T_palm_root = inverse(T_root_palm)
+        joint_group = {}
+        self._tip_joint = {}
+        for name, f in hand.fingers.items():
+            for j in f.chain.joints:
+                joint_group[j.joint_id] = name
+            self._tip_joint[name] = f.chain.joints[-1].joint_id
+        self.groups = [joint_group.get(o.parentJoint, "palm") for o in self.geom.geometryObjects]
+        self._req = coal.DistanceRequest()
+        self._res = coal.DistanceResult()
+
+    def clearances(self, state: GraspState) -> dict[str, float]:
+        """Per group, the least distance [m] from its geometry to the object (< 0: inside)."""
+        assert state.T_world_palm is not None
+        hand = self.hand
+        q = hand.q_nominal.copy()
+        for finger, qf in state.joints.items():
+            q[hand.finger(finger).chain.q_indices] = qf
+        pin.updateGeometryPlacements(hand.model, self.data, self.geom, self.gdata, q)
+        T_world_root = state.T_world_palm @ self._T_palm_root
+        shape = object_shape(state.surface)
+        P = state.surface.pose
+        T_obj = coal.Transform3s(P[:3, :3], P[:3, 3])
+        touching = {self._tip_joint[s.finger] for s in state.sites}
+        out: dict[str, float] = {}
+        for k, obj in enumerate(self.geom.geometryObjects):
+            if obj.parentJoint in touching:
+                continue
+            M = T_world_root @ np.asarray(self.gdata.oMg[k].homogeneous)
+            self._res.clear()
+            d = coal.distance(obj.geometry, coal.Transform3s(M[:3, :3], M[:3, 3]), shape, T_obj,
+                              self._req, self._res)
+            g = self.groups[k]
+            out[g] = min(out.get(g, np.inf), float(d))
+        return out
+
+    def minimum(self, state: GraspState) -> float:
+        c = self.clearances(state)
+        return min(c.values()) if c else np.inf

@@ -1,0 +1,180 @@
+"""What the prerogatives share to evaluate a state: the hand and its workspace models, the
+task set and load, the plan settings, and the subproblems, built once per problem shape.
+
+It turns a GraspState into a ContactSystem (capability sets from the fingers' weighted PCAs
+at their joints, or the unit-normal bound without a hand), evaluates the task error, and
+re-solves the fingers onto the sites with the differential IK seeded from the workspace
+model. It counts every solve and the time spent inside the solvers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_models.contact import PointContact
+from robot_models.hand import Hand
+from robot_models.transforms import inverse
+from robot_models.workspace import WorkspaceModel
+from solvers.contact_system import (
+    ContactSystem,
+    ellipsoid_from_pcas,
+    from_contacts,
+    normal_force_bound,
+    torque_polytope,
+)
+from solvers.ik import DifferentialIK, IKResult, finger_ik
+from solvers.state import GraspState
+from solvers.status import SolveInfo, SolverOptions
+from solvers.task import TaskSet
+from solvers.task_error import TaskError, TaskErrorResult
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PlanSettings:
+    friction: float = 0.5
+    torque_scale: float = 0.0508  # [m]
+    force_limit: float = 1.0  # [N] per contact without a hand (the paper's unit normal)
+    capability: str = "ellipsoid"  # or "torque"
+    virtual_margin: float = 0.003  # [m] the virtual object's extra radius
+    error_model: str = "socp"
+    options: SolverOptions = field(default_factory=SolverOptions)
+    qp_options: SolverOptions = field(default_factory=lambda: SolverOptions(solver="osqp"))
+
+
+@dataclass
+class SolveCounter:
+    solves: int = 0
+    solve_time_s: float = 0.0
+
+    def add(self, info: SolveInfo) -> None:
+        self.solves += 1
+        self.solve_time_s += info.solve_time_s
+
+
+class GraspModel:
+    def __init__(self, hand: Hand | None, workspaces: dict[str, WorkspaceModel],
+                 tasks: TaskSet, load: Array, settings: PlanSettings) -> None:
+        self.hand = hand
+        self.workspaces = workspaces
+        self.tasks = tasks
+        self.load = load
+        self.settings = settings
+        self.counter = SolveCounter()
+        self._task_error: dict[tuple[object, ...], TaskError] = {}
+        self._ik: dict[int, DifferentialIK] = {}
+        self._sigma_ref: dict[str, float] = {}
+
+    # --- contacts and their system ------------------------------------------------------
+    def contacts(self, state: GraspState) -> list[PointContact]:
+        L, mu = self.settings.torque_scale, self.settings.friction
+        return [PointContact(s.point, mu, L) for s in state.sites]
+
+    def sigma_ref(self, finger: str) -> float:
+        """The finger's largest singular value at nominal: the capability ellipsoid's scale."""
+        if finger not in self._sigma_ref:
+            assert self.hand is not None
+            f = self.hand.finger(finger)
+            self._sigma_ref[finger] = float(f.conditioning(f.nominal).singular_values[0])
+        return self._sigma_ref[finger]
+
+    def system(self, state: GraspState,
+               contacts: list[PointContact] | None = None) -> ContactSystem:
+        contacts = contacts if contacts is not None else self.contacts(state)
+        if self.hand is None or state.T_world_palm is None:
+            A = np.stack([normal_force_bound(self.settings.force_limit) for _ in contacts])
+            return from_contacts(contacts, "ellipsoid", A=A)
+        R_object_palm = state.surface.pose[:3, :3].T @ state.T_world_palm[:3, :3]
+        f_max = self.hand.spec.force_limit
+        caps, B, b = [], [], []
+        for site, c in zip(state.sites, contacts, strict=True):
+            f = self.hand.finger(site.finger)
+            q = state.joints[site.finger]
+            cond = f.conditioning(q)
+            ref = self.sigma_ref(site.finger)
+            caps.append(ellipsoid_from_pcas(cond, R_object_palm, c, f_max, ref))
+            if self.settings.capability == "torque":
+                Bi, bi = torque_polytope(f.jacobian(q), cond.weight, R_object_palm, c,
+                                         f_max * ref)
+                B.append(Bi)
+                b.append(bi)
+        if self.settings.capability == "torque":
+            return from_contacts(contacts, "torque", B=B, b=b)
+        return from_contacts(contacts, "ellipsoid", A=np.stack(caps))
+
+    def error(self, state: GraspState) -> TaskErrorResult:
+        system = self.system(state)
+        key = system.shape_key
+        if key not in self._task_error:
+            self._task_error[key] = TaskError(key, self.tasks.size, self.settings.options,
+                                              model=self.settings.error_model)
+        res = self._task_error[key].solve(system, self.tasks)
+        self.counter.add(res.info)
+        return res
+
+    # --- fingers onto their sites -------------------------------------------------------
+    def tip_target(self, state: GraspState, i: int, T_world_palm: Array) -> Array:
+        """Palm-frame fingertip-centre target of site i: the site pushed out along its
+        normal by the fingertip radius plus the virtual-object margin."""
+        assert self.hand is not None
+        p, n = state.site_world(i)
+        r = self.hand.finger(state.sites[i].finger).tip_radius + self.settings.virtual_margin
+        x = p + r * n
+        return inverse(T_world_palm)[:3, :3] @ x + inverse(T_world_palm)[:3, 3]
+
+    def solve_finger(self, finger: str, target: Array, current: Array | None) -> IKResult:
+        """IK from the workspace model's best configuration for the target's bin (falling back
+        to the current joints); the seed is already best-conditioned for the bin."""
+        assert self.hand is not None
+        f = self.hand.finger(finger)
+        ik = self._ik.setdefault(f.dof, DifferentialIK(f.dof, 3, self.settings.qp_options))
+        seeds = []
+        ws = self.workspaces.get(finger)
+        if ws is not None:
+            s = ws.seed(target)
+            if s is not None:
+                seeds.append(s)
+        if current is not None:
+            seeds.append(current)
+        if not seeds:
+            seeds.append(f.nominal)
+        best: IKResult | None = None
+        for seed in seeds:
+            res = finger_ik(f, target, q0=seed, condition=False, solver=ik, tol=1e-7,
+                            max_iterations=50)
+            self.counter.solves += res.iterations
+            self.counter.solve_time_s += res.info.solve_time_s * res.iterations
+            if res.converged:
+                return res
+            if best is None or res.position_error < best.position_error:
+                best = res
+        assert best is not None
+        return best
+
+    def solve_fingers(self, state: GraspState, T_world_palm: Array,
+                      ) -> tuple[dict[str, Array], float] | None:
+        """Joints putting every finger on its site from hand pose T_world_palm, or None when
+        some finger cannot reach; also the largest tip error [m]."""
+        joints: dict[str, Array] = {}
+        worst = 0.0
+        for i, site in enumerate(state.sites):
+            target = self.tip_target(state, i, T_world_palm)
+            res = self.solve_finger(site.finger, target, state.joints.get(site.finger))
+            if not res.converged:
+                return None
+            joints[site.finger] = res.q
+            worst = max(worst, res.position_error)
+        return joints, worst
+
+    def log_conditioning(self, state: GraspState) -> float:
+        """sum_i log(max(index_i, tiny)) of the fingers holding sites (the hand's measure)."""
+        assert self.hand is not None
+        total = 0.0
+        for site in state.sites:
+            idx = self.hand.finger(site.finger).conditioning(state.joints[site.finger]).index
+            total += float(np.log(max(idx, 1e-300)))
+        return total

@@ -1,0 +1,163 @@
+"""The Hand Prerogative agent (paper 2.2.5).
+
+Before the Object Prerogative is satisfied it moves the hand frame along the workspace
+models' manipulability gradient, toward configurations where all fingers are isotropically
+conditioned (the hand-step QP on sum_i log f_i, the contacts held where they are); after,
+it submits the task to the hand: the virtual displacement of the hand frame that lowers the
+task error most is taken, until none does (the paper's method; ``method="qp"`` uses the
+hand-step QP on a finite-difference model of the residuals instead). After every hand move
+the fingers are re-solved onto their sites with the differential IK; a move they cannot
+follow, or that drives the hand into the object, is refused.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_models.transforms import twist_exp
+from solvers.grasp_model import GraspModel
+from solvers.hand_step import (
+    HandStep,
+    conditioning_model,
+    fingertip_motion,
+    task_model,
+    virtual_displacements,
+)
+from solvers.reach import FingerReach
+from solvers.state import GraspState
+from solvers.task_error import TaskErrorResult
+
+Array = NDArray[np.float64]
+Clearance = Callable[[GraspState], bool]
+
+
+@dataclass(frozen=True)
+class HandMove:
+    state: GraspState
+    error: TaskErrorResult | None
+    accepted: bool
+
+
+class HandPrerogative:
+    def __init__(self, model: GraspModel, clear: Clearance | None = None,
+                 trust_v: float = 0.004, trust_w: float = 0.05, min_trust_v: float = 2.5e-4,
+                 method: str = "virtual") -> None:
+        self.model = model
+        self.clear = clear or (lambda s: True)
+        self.trust_v, self.trust_w = trust_v, trust_w
+        self.step_v, self.step_w = trust_v / 2, trust_w / 2
+        self.min_trust_v = min_trust_v
+        self.method = method
+        self._qp: dict[tuple[int, ...], HandStep] = {}
+
+    def _move(self, state: GraspState, xi: Array) -> GraspState | None:
+        assert state.T_world_palm is not None
+        T = state.T_world_palm @ twist_exp(xi)
+        solved = self.model.solve_fingers(state, T)
+        if solved is None:
+            return None
+        moved = state.with_hand(T, solved[0])
+        return moved if self.clear(moved) else None
+
+    # --- before the object is satisfied: conditioning -----------------------------------
+    def _fields(self, state: GraspState) -> tuple[Array, Array, Array]:
+        model = self.model
+        assert model.hand is not None
+        pts, vals, grads = [], [], []
+        for site in state.sites:
+            tip = model.hand.finger(site.finger).fingertip(state.joints[site.finger])
+            ws = model.workspaces[site.finger]
+            pts.append(tip)
+            vals.append(float(ws.field(tip)[0]))
+            grads.append(ws.gradient(tip)[0])
+        return np.array(pts), np.array(vals), np.array(grads)
+
+    def conditioning_score(self, state: GraspState) -> float:
+        """sum_i log f_i: the workspace fields at the fingertips."""
+        _, vals, _ = self._fields(state)
+        return float(np.sum(np.log(np.maximum(vals, 1e-300))))
+
+    def condition_step(self, state: GraspState) -> HandMove:
+        model = self.model
+        assert model.hand is not None
+        pts, vals, grads = self._fields(state)
+        before = float(np.sum(np.log(np.maximum(vals, 1e-300))))
+        reach = []
+        for site, p in zip(state.sites, pts, strict=True):
+            f = model.hand.finger(site.finger)
+            q = state.joints[site.finger]
+            reach.append(FingerReach(f.jacobian(q), q, f.lower, f.upper, fingertip_motion(p)))
+        dofs = tuple(r.dof for r in reach)
+        qp = self._qp.setdefault(dofs, HandStep(dofs, model.settings.qp_options))
+        tv, tw = self.trust_v, self.trust_w
+        while tv >= self.min_trust_v:
+            H, g = conditioning_model(pts, vals, grads, tv)
+            res = qp.solve(H, g, reach, tv, tw)
+            model.counter.add(res.info)
+            if res.info.status.usable:
+                moved = self._move(state, res.twist)
+                if moved is not None and self.conditioning_score(moved) > before + 1e-9:
+                    self.trust_v, self.trust_w = min(tv * 1.5, 0.01), min(tw * 1.5, 0.1)
+                    return HandMove(moved, None, True)
+            tv, tw = tv / 2, tw / 2
+        self.trust_v, self.trust_w = max(tv, self.min_trust_v), max(tw, 1e-3)
+        return HandMove(state, None, False)
+
+    # --- after: the task ----------------------------------------------------------------
+    def task_step(self, state: GraspState, current: TaskErrorResult) -> HandMove:
+        if self.method == "qp":
+            return self._task_step_qp(state, current)
+        while self.step_v >= self.min_trust_v:
+            best: tuple[GraspState, TaskErrorResult] | None = None
+            for xi in virtual_displacements(self.step_v, self.step_w):
+                moved = self._move(state, xi)
+                if moved is None:
+                    continue
+                err = self.model.error(moved)
+                if err.info.status.usable and err.error < current.error - 1e-12 and (
+                        best is None or err.error < best[1].error):
+                    best = (moved, err)
+            if best is not None:
+                return HandMove(best[0], best[1], True)
+            self.step_v, self.step_w = self.step_v / 2, self.step_w / 2
+        return HandMove(state, current, False)
+
+    def _task_step_qp(self, state: GraspState, current: TaskErrorResult) -> HandMove:
+        """Finite-difference Jacobian of the residuals w.r.t. the twist, then the QP."""
+        h = np.array([1e-4] * 3 + [1e-3] * 3)
+        E0 = current.residuals.reshape(-1)
+        cols = []
+        for k in range(6):
+            xi = np.zeros(6)
+            xi[k] = h[k]
+            moved = self._move(state, xi)
+            if moved is None:
+                return HandMove(state, current, False)
+            cols.append((self.model.error(moved).residuals.reshape(-1) - E0) / h[k])
+        H, g = task_model(E0, np.array(cols).T)
+        model = self.model
+        assert model.hand is not None
+        reach = []
+        for site in state.sites:
+            f = model.hand.finger(site.finger)
+            q = state.joints[site.finger]
+            reach.append(FingerReach(f.jacobian(q), q, f.lower, f.upper,
+                                     fingertip_motion(f.fingertip(q))))
+        dofs = tuple(r.dof for r in reach)
+        qp = self._qp.setdefault(dofs, HandStep(dofs, model.settings.qp_options))
+        tv, tw = self.step_v * 2, self.step_w * 2
+        while tv >= self.min_trust_v:
+            res = qp.solve(H, g, reach, tv, tw)
+            model.counter.add(res.info)
+            if res.info.status.usable:
+                moved = self._move(state, res.twist)
+                if moved is not None:
+                    err = model.error(moved)
+                    if err.info.status.usable and err.error < current.error - 1e-12:
+                        return HandMove(moved, err, True)
+            tv, tw = tv / 2, tw / 2
+        return HandMove(state, current, False)
