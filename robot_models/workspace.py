@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
 from scipy.stats import qmc
 
 from robot_models.hand import Finger, Hand
@@ -81,6 +82,7 @@ class WorkspaceModel:
     build_time_s: float = 0.0
     samples: int = 0
     _lut: dict[tuple[int, int, int], int] = field(default_factory=dict, repr=False, compare=False)
+    _tree: cKDTree | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self._lut:
@@ -132,14 +134,12 @@ class WorkspaceModel:
         i = self.row(point)
         if i is not None:
             return self.configs[i].copy()
-        b = np.array(self.bin_of(point))
-        best, best_d = None, np.inf
-        r = np.arange(-search, search + 1)
-        for off in np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3):
-            j = self._lut.get(_key(b + off))
-            if j is not None and (dd := float(off @ off)) < best_d:
-                best, best_d = j, dd
-        return None if best is None else self.configs[best].copy()
+        if self._tree is None:
+            object.__setattr__(self, "_tree", cKDTree(self.bins))
+        assert self._tree is not None
+        b = np.floor(np.asarray(point, float) / self.resolution)
+        d, j = self._tree.query(b, distance_upper_bound=search * np.sqrt(3) + 1e-9)
+        return None if not np.isfinite(d) else self.configs[int(j)].copy()
 
     def lookup(
         self, finger: Finger, point: ArrayLike, tol: float = 1e-7, max_iterations: int = 100

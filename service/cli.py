@@ -7,6 +7,7 @@ import json
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 from pydantic import ValidationError
 
@@ -127,6 +128,34 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plan(args: argparse.Namespace) -> int:
+    from schemas.plan import PlanRequest
+    from service.convert import run_plan
+
+    data = _read_json(args.request)
+    try:
+        request = PlanRequest.model_validate(data)
+    except ValidationError as exc:
+        raise UsageError(_validation_message(exc)) from exc
+    settings = get_settings()
+    params = BuildParameters(
+        resolution=settings.workspace_resolution, samples=settings.workspace_samples
+    )
+    text = run_plan(request, settings.cache_dir, params).model_dump_json(indent=2)
+    if args.out:
+        out = Path(args.out)
+        tmp = out.with_name(out.name + ".tmp")
+        try:
+            tmp.write_text(text + "\n", encoding="utf-8")
+            tmp.replace(out)  # nothing half-written is left at OUT
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise UsageError(f"cannot write {out}: {exc.strerror}") from exc
+    else:
+        print(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="grasp-society",
@@ -142,6 +171,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="also build (or load from the cache) the hands' workspace models",
     )
     p.set_defaults(run=_models)
+    p = sub.add_parser("plan", help="synthesize a grasp (JSON plan request) and print the plan")
+    p.add_argument("request", help="plan request file (see examples/fig*.json)")
+    p.add_argument("--out", help="write the plan to this file instead of stdout")
+    p.set_defaults(run=_plan)
     p = sub.add_parser("analyze", help="evaluate a given grasp (JSON request) and print JSON")
     p.add_argument("request", help="analysis request file (see examples/analysis_*.json)")
     p.set_defaults(run=_analyze)

@@ -2,17 +2,25 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 
+from robot_models.contact import PointContact
 from robot_models.registry import load_hand
 from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
 from robot_models.transforms import matrix_to_quaternion, pose_matrix
+from robot_models.workspace import BuildParameters, load_or_build
 from schemas import analysis as wire
+from schemas import plan as wire_plan
 from schemas.common import Pose, PoseOut
 from schemas.objects import BoxObject, CylinderObject, EllipsoidObject, ObjectModel, SphereObject
+from schemas.plan import PlanRequest
 from solvers.analysis import Analysis, TaskSpec, analyze_hand, analyze_points
+from solvers.conditioning_agent import Plan, PlanProblem, plan
+from solvers.grasp_model import PlanSettings
 from solvers.status import SolverOptions
 
 
@@ -134,5 +142,164 @@ def analysis_out(a: Analysis, solver: str) -> wire.Analysis:
         ),
         solver=wire.SolverFigures(
             name=solver, solves=a.solves, solve_time_s=a.solve_time_s, total_time_s=a.total_time_s
+        ),
+    )
+
+
+# --- plans ----------------------------------------------------------------------------------
+
+
+def plan_id(req: PlanRequest) -> str:
+    """Deterministic: the same request gives the same id (and the same plan)."""
+    return hashlib.sha256(req.model_dump_json().encode()).hexdigest()[:16]
+
+
+def plan_problem(
+    req: PlanRequest, cache_dir: Path | None, params: BuildParameters | None = None
+) -> PlanProblem:
+    surface = surface_of(req.object)
+    hand = load_hand(req.hand) if req.hand is not None else None
+    workspaces = {}
+    if hand is not None:
+        for f in req.fingers:
+            hand.finger(f)
+        workspaces = {f: load_or_build(hand, f, cache_dir, params) for f in req.fingers}
+    o = req.options
+    torque_scale = req.task.torque_scale or surface.bounding_radius
+    force_limit = o.force_limit or (hand.spec.force_limit if hand is not None else 1.0)
+    settings = PlanSettings(
+        friction=req.friction,
+        torque_scale=torque_scale,
+        force_limit=force_limit,
+        capability=o.capability,
+        virtual_margin=o.virtual_margin,
+        error_model=o.error_model,
+        options=SolverOptions(solver=o.solver),
+    )
+    uv = {
+        k: (c.u, c.v)
+        for k, c in req.initial.contacts.items()
+        if c.u is not None and c.v is not None
+    }
+    pts = {
+        k: np.array(c.position, float)
+        for k, c in req.initial.contacts.items()
+        if c.position is not None
+    }
+    return PlanProblem(
+        surface=surface,
+        fingers=tuple(req.fingers),
+        stability=np.array(req.task.stability),
+        anticipated=np.array(req.task.anticipated),
+        task_frame=req.task.frame,
+        hand=hand,
+        workspaces=workspaces,
+        fixed=frozenset(req.fixed_contacts),
+        settings=settings,
+        hand_pose=None if req.initial.hand_pose is None else pose_to_matrix(req.initial.hand_pose),
+        initial_uv=uv,
+        initial_points=pts,
+        max_iterations=o.max_iterations,
+        deadline_s=o.deadline_s,
+        hand_method=o.hand_method,
+    )
+
+
+def run_plan(
+    req: PlanRequest, cache_dir: Path | None, params: BuildParameters | None = None
+) -> wire_plan.Plan:
+    """The public entry point: a plan request in, the plan out (wire types)."""
+    result = plan(plan_problem(req, cache_dir, params))
+    return plan_out(plan_id(req), req, result)
+
+
+def _contact_out(state, i: int, force: np.ndarray, hand) -> wire.ContactOut:
+    site = state.sites[i]
+    p, n = state.site_world(i)
+    sp = site.point
+    uv = None if sp.uv is None else wire.SurfaceCoordinates(u=sp.uv[0], v=sp.uv[1])
+    gap = 0.0
+    if hand is not None and state.T_world_palm is not None:
+        f = hand.finger(site.finger)
+        T = state.T_world_palm
+        tip = T[:3, :3] @ f.fingertip(state.joints[site.finger]) + T[:3, 3]
+        gap = float(state.surface.signed_distance(state.surface.to_object(tip)) - f.tip_radius)
+    return wire.ContactOut(
+        finger=site.finger,
+        position=[float(x) for x in p],
+        normal=[float(x) for x in n],
+        surface=uv,
+        force=[_num(x) for x in force],
+        gap=gap,
+    )
+
+
+def plan_out(pid: str, req: PlanRequest, result: Plan) -> wire_plan.Plan:
+    state = result.state
+    R = state.surface.pose[:3, :3]
+    hand = load_hand(req.hand) if req.hand is not None else None
+    contacts = []
+    for i in range(len(state.sites)):
+        # Forces: contact coordinates -> object frame -> world.
+        c = PointContact(state.sites[i].point, req.friction, 1.0)
+        F = R @ (c.force_frame @ result.forces.forces[i])
+        contacts.append(_contact_out(state, i, F, hand))
+    fingers = []
+    if hand is not None:
+        for site in state.sites:
+            f = hand.finger(site.finger)
+            q = state.joints.get(site.finger, f.nominal)
+            cond = f.conditioning(q)
+            fingers.append(
+                wire.FingerOut(
+                    name=site.finger,
+                    joints=hand.finger_joints(site.finger, q),
+                    conditioning=wire.ConditioningOut(
+                        weight=cond.weight,
+                        index=cond.index,
+                        singular_values=[float(s) for s in cond.singular_values],
+                    ),
+                )
+            )
+    e, m = result.error, result.metrics
+    traj = [
+        wire_plan.TrajectoryStep(
+            iteration=t.iteration,
+            agent=t.agent,
+            task_error=_num(t.task_error),
+            hand_pose=None if t.T_world_palm is None else matrix_to_pose(t.T_world_palm),
+            contacts=[[float(x) for x in p] for p in t.sites],
+            conditioning={
+                k: wire_plan.TrajectoryConditioning(weight=w, index=i)
+                for k, (w, i) in t.conditioning.items()
+            },
+        )
+        for t in result.trajectory
+    ]
+    return wire_plan.Plan(
+        id=pid,
+        status=result.status,
+        message=result.message,
+        hand=req.hand,  # type: ignore[arg-type]
+        hand_pose=None if state.T_world_palm is None else matrix_to_pose(state.T_world_palm),
+        contacts=contacts,
+        fingers=fingers,
+        metrics=wire.Metrics(
+            task_error=_num(e.error),
+            error_vector=[_num(x) for x in e.error_vector],
+            wrench_rank=m.wrench_rank,
+            epsilon=m.epsilon,
+            min_singular_value=m.min_singular_value,
+            isotropy=m.isotropy,
+            force_closure=m.force_closure,
+        ),
+        clearance={k: float(v) for k, v in result.clearance.items()},
+        trajectory=traj,
+        iterations=result.iterations,
+        solver=wire.SolverFigures(
+            name=req.options.solver,
+            solves=result.solves,
+            solve_time_s=result.solve_time_s,
+            total_time_s=result.total_time_s,
         ),
     )

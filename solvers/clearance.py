@@ -42,8 +42,9 @@ class HandClearance:
         dirs = []
         if hand.spec.urdf.startswith(ERD_PREFIX):
             dirs = [str(example_robot_data_dir().parent.parent)]
-        self.geom = pin.buildGeomFromUrdfString(hand.model, hand.urdf_xml,
-                                                pin.GeometryType.COLLISION, package_dirs=dirs)
+        self.geom = pin.buildGeomFromUrdfString(
+            hand.model, hand.urdf_xml, pin.GeometryType.COLLISION, package_dirs=dirs
+        )
         self.gdata = self.geom.createData()
         self.data = hand.model.createData()
         pin.framesForwardKinematics(hand.model, self.data, hand.q_nominal)
@@ -78,8 +79,14 @@ class HandClearance:
                 continue
             M = T_world_root @ np.asarray(self.gdata.oMg[k].homogeneous)
             self._res.clear()
-            d = coal.distance(obj.geometry, coal.Transform3s(M[:3, :3], M[:3, 3]), shape, T_obj,
-                              self._req, self._res)
+            d = coal.distance(
+                obj.geometry,
+                coal.Transform3s(M[:3, :3], M[:3, 3]),
+                shape,
+                T_obj,
+                self._req,
+                self._res,
+            )
             g = self.groups[k]
             out[g] = min(out.get(g, np.inf), float(d))
         return out

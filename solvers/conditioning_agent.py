@@ -104,7 +104,7 @@ def hand_clearance(hand: Hand) -> HandClearance:
     return _CLEARANCE[key]
 
 
-def _auto_hand_pose(problem: PlanProblem) -> Array:
+def _auto_hand_pose(problem: PlanProblem, approach: float = 0.0) -> Array:
     hand, surface = problem.hand, problem.surface
     assert hand is not None
     tips = np.array([hand.finger(f).fingertip(hand.finger(f).nominal) for f in problem.fingers])
@@ -112,20 +112,25 @@ def _auto_hand_pose(problem: PlanProblem) -> Array:
     far = surface.project(np.array([10 * surface.bounding_radius, 0.0, 0.0]))
     extent = float(far.position[0])
     r = max(hand.finger(f).tip_radius for f in problem.fingers)
-    c = mean + np.array([extent + r + problem.settings.virtual_margin, 0.0, 0.0])
+    c = mean + np.array([extent + r + problem.settings.virtual_margin - approach, 0.0, 0.0])
     T_palm_obj = np.eye(4)
     T_palm_obj[:3, :3] = np.column_stack([[-1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
     T_palm_obj[:3, 3] = c
     return np.asarray(surface.pose @ inverse(T_palm_obj))
 
 
-def initial_state(problem: PlanProblem) -> GraspState:
+def initial_state(problem: PlanProblem, approach: float = 0.0) -> GraspState:
+    """The starting state; ``approach`` [m] brings an automatic hand pose that much closer."""
     s = problem.surface
     n = len(problem.fingers)
     sites = []
     T = None
     if problem.hand is not None:
-        T = problem.hand_pose if problem.hand_pose is not None else _auto_hand_pose(problem)
+        T = (
+            problem.hand_pose
+            if problem.hand_pose is not None
+            else _auto_hand_pose(problem, approach)
+        )
     for k, name in enumerate(problem.fingers):
         if name in problem.initial_uv:
             sp = s.point_at(*problem.initial_uv[name])
@@ -163,8 +168,9 @@ class ConditioningAgent:
         if R_ow is not None:
             load = np.concatenate([R_ow @ load[:3], R_ow @ load[3:]])
         self.load = load
-        self.model = GraspModel(problem.hand, dict(problem.workspaces), self.tasks, load,
-                                problem.settings)
+        self.model = GraspModel(
+            problem.hand, dict(problem.workspaces), self.tasks, load, problem.settings
+        )
         self.clearance = hand_clearance(problem.hand) if problem.hand is not None else None
         self._floor = 0.0  # the least clearance allowed for the next state
 
@@ -189,21 +195,28 @@ class ConditioningAgent:
         model = self.model
         state = initial_state(p)
         if p.hand is not None:
-            assert state.T_world_palm is not None
-            solved = model.solve_fingers(state, state.T_world_palm)
-            if solved is None:
-                err = model.error(state.with_hand(state.T_world_palm, {
-                    s.finger: p.hand.finger(s.finger).nominal for s in state.sites}))
-                return self._finish("unreachable", state.with_hand(state.T_world_palm, {
-                    s.finger: p.hand.finger(s.finger).nominal for s in state.sites}), err,
-                    [], 0, t0, "a finger cannot reach its initial site from the hand pose")
-            state = state.with_hand(state.T_world_palm, solved[0])
+            started = self._start()
+            if started is None:
+                assert state.T_world_palm is not None
+                nominal = {name: f.nominal for name, f in p.hand.fingers.items()}
+                stuck = state.with_hand(state.T_world_palm, nominal)
+                return self._finish(
+                    "unreachable",
+                    stuck,
+                    model.error(stuck),
+                    [],
+                    0,
+                    t0,
+                    "a finger cannot reach its initial site from the hand pose",
+                )
+            state = started
             self._floor = min(0.0, self.clearance.minimum(state)) if self.clearance else 0.0
         err = model.error(state)
         traj = [self._record(0, "initial", state, err.error)]
         if not err.info.status.usable:
-            return self._finish("infeasible", state, err, traj, 0, t0,
-                                f"task error solve: {err.info.status}")
+            return self._finish(
+                "infeasible", state, err, traj, 0, t0, f"task error solve: {err.info.status}"
+            )
         obj = ObjectPrerogative(model)
         hand = HandPrerogative(model, self._clear, method=p.hand_method) if p.hand else None
         object_done = False
@@ -233,6 +246,10 @@ class ConditioningAgent:
                 break
             move = hand.task_step(state, err)
             if not move.accepted:
+                # The task no longer cares: the hand takes its own prerogative, better
+                # conditioning, as long as the task error does not grow.
+                move = hand.condition_step(state, max_error=err.error)
+            if not move.accepted:
                 status = "converged"
                 break
             state = move.state
@@ -242,23 +259,86 @@ class ConditioningAgent:
             traj.append(self._record(it, "hand", state, err.error))
         return self._finish(status, state, err, traj, it, t0)
 
+    def _start(self) -> GraspState | None:
+        """The initial state with every finger on its site; an automatic hand pose is moved
+        closer in 5 mm steps (up to 4 cm) until all fingers reach. Idle fingers (holding no
+        site) are parked in whichever of nominal, fully extended, fully flexed (each also with
+        the first joint at either limit) keeps them farthest from the object."""
+        p = self.problem
+        assert p.hand is not None
+        offsets = [0.0] if p.hand_pose is not None else [0.005 * k for k in range(9)]
+        for off in offsets:
+            state = initial_state(p, off)
+            assert state.T_world_palm is not None
+            solved = self.model.solve_fingers(state, state.T_world_palm)
+            if solved is not None:
+                return self._park_idle(state.with_hand(state.T_world_palm, solved[0]))
+        return None
+
+    def _park_idle(self, state: GraspState) -> GraspState:
+        p = self.problem
+        assert p.hand is not None and state.T_world_palm is not None
+        joints = dict(state.joints)
+        for name, f in p.hand.fingers.items():
+            if name in joints:
+                continue
+            best, best_c = f.nominal, -np.inf
+            candidates = [f.nominal, f.lower, f.upper, 0.5 * (f.lower + f.nominal)]
+            for a in (f.lower[0], f.upper[0]):  # the first joint (abduction) at its limits
+                for rest in (f.lower, f.nominal, f.upper):
+                    q = rest.copy()
+                    q[0] = a
+                    candidates.append(q)
+            for q in candidates:
+                trial = state.with_hand(state.T_world_palm, {**joints, name: q})
+                c = (
+                    self.clearance.clearances(trial).get(name, np.inf)
+                    if self.clearance is not None
+                    else 0.0
+                )
+                if c > best_c:
+                    best, best_c = q, c
+            joints[name] = np.array(best, dtype=float)
+        return state.with_hand(state.T_world_palm, joints)
+
     def _update_floor(self, state: GraspState) -> None:
         if self.clearance is not None:
             self._floor = min(0.0, self.clearance.minimum(state))
 
-    def _finish(self, status: str, state: GraspState, err: TaskErrorResult,
-                traj: Sequence[TrajectoryStep], it: int, t0: float, message: str = "") -> Plan:
+    def _finish(
+        self,
+        status: str,
+        state: GraspState,
+        err: TaskErrorResult,
+        traj: Sequence[TrajectoryStep],
+        it: int,
+        t0: float,
+        message: str = "",
+    ) -> Plan:
         model = self.model
         system = model.system(state)
         metrics = grasp_metrics(system, options=model.settings.options)
-        forces = GraspForceOptimization(system.shape_key, "min_internal",
-                                        model.settings.options).solve(system, self.load)
+        forces = GraspForceOptimization(
+            system.shape_key, "min_internal", model.settings.options
+        ).solve(system, self.load)
         model.counter.add(forces.info)
-        clearance = (self.clearance.clearances(state)
-                     if self.clearance is not None and state.joints else {})
-        return Plan(status, state, err, metrics, forces, tuple(traj), clearance, it,
-                    model.counter.solves, model.counter.solve_time_s,
-                    time.perf_counter() - t0, message)
+        clearance = (
+            self.clearance.clearances(state) if self.clearance is not None and state.joints else {}
+        )
+        return Plan(
+            status,
+            state,
+            err,
+            metrics,
+            forces,
+            tuple(traj),
+            clearance,
+            it,
+            model.counter.solves,
+            model.counter.solve_time_s,
+            time.perf_counter() - t0,
+            message,
+        )
 
 
 def plan(problem: PlanProblem) -> Plan:

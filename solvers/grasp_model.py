@@ -57,8 +57,14 @@ class SolveCounter:
 
 
 class GraspModel:
-    def __init__(self, hand: Hand | None, workspaces: dict[str, WorkspaceModel],
-                 tasks: TaskSet, load: Array, settings: PlanSettings) -> None:
+    def __init__(
+        self,
+        hand: Hand | None,
+        workspaces: dict[str, WorkspaceModel],
+        tasks: TaskSet,
+        load: Array,
+        settings: PlanSettings,
+    ) -> None:
         self.hand = hand
         self.workspaces = workspaces
         self.tasks = tasks
@@ -82,8 +88,9 @@ class GraspModel:
             self._sigma_ref[finger] = float(f.conditioning(f.nominal).singular_values[0])
         return self._sigma_ref[finger]
 
-    def system(self, state: GraspState,
-               contacts: list[PointContact] | None = None) -> ContactSystem:
+    def system(
+        self, state: GraspState, contacts: list[PointContact] | None = None
+    ) -> ContactSystem:
         contacts = contacts if contacts is not None else self.contacts(state)
         if self.hand is None or state.T_world_palm is None:
             A = np.stack([normal_force_bound(self.settings.force_limit) for _ in contacts])
@@ -98,8 +105,7 @@ class GraspModel:
             ref = self.sigma_ref(site.finger)
             caps.append(ellipsoid_from_pcas(cond, R_object_palm, c, f_max, ref))
             if self.settings.capability == "torque":
-                Bi, bi = torque_polytope(f.jacobian(q), cond.weight, R_object_palm, c,
-                                         f_max * ref)
+                Bi, bi = torque_polytope(f.jacobian(q), cond.weight, R_object_palm, c, f_max * ref)
                 B.append(Bi)
                 b.append(bi)
         if self.settings.capability == "torque":
@@ -110,8 +116,9 @@ class GraspModel:
         system = self.system(state)
         key = system.shape_key
         if key not in self._task_error:
-            self._task_error[key] = TaskError(key, self.tasks.size, self.settings.options,
-                                              model=self.settings.error_model)
+            self._task_error[key] = TaskError(
+                key, self.tasks.size, self.settings.options, model=self.settings.error_model
+            )
         res = self._task_error[key].solve(system, self.tasks)
         self.counter.add(res.info)
         return res
@@ -131,7 +138,9 @@ class GraspModel:
         to the current joints); the seed is already best-conditioned for the bin."""
         assert self.hand is not None
         f = self.hand.finger(finger)
-        ik = self._ik.setdefault(f.dof, DifferentialIK(f.dof, 3, self.settings.qp_options))
+        if f.dof not in self._ik:
+            self._ik[f.dof] = DifferentialIK(f.dof, 3, self.settings.qp_options)
+        ik = self._ik[f.dof]
         seeds = []
         ws = self.workspaces.get(finger)
         if ws is not None:
@@ -144,8 +153,9 @@ class GraspModel:
             seeds.append(f.nominal)
         best: IKResult | None = None
         for seed in seeds:
-            res = finger_ik(f, target, q0=seed, condition=False, solver=ik, tol=1e-7,
-                            max_iterations=50)
+            res = finger_ik(
+                f, target, q0=seed, condition=False, solver=ik, tol=1e-7, max_iterations=50
+            )
             self.counter.solves += res.iterations
             self.counter.solve_time_s += res.info.solve_time_s * res.iterations
             if res.converged:
@@ -155,11 +165,14 @@ class GraspModel:
         assert best is not None
         return best
 
-    def solve_fingers(self, state: GraspState, T_world_palm: Array,
-                      ) -> tuple[dict[str, Array], float] | None:
+    def solve_fingers(
+        self,
+        state: GraspState,
+        T_world_palm: Array,
+    ) -> tuple[dict[str, Array], float] | None:
         """Joints putting every finger on its site from hand pose T_world_palm, or None when
         some finger cannot reach; also the largest tip error [m]."""
-        joints: dict[str, Array] = {}
+        joints = dict(state.joints)  # idle fingers (holding no site) keep their joints
         worst = 0.0
         for i, site in enumerate(state.sites):
             target = self.tip_target(state, i, T_world_palm)

@@ -43,15 +43,23 @@ class HandMove:
 
 
 class HandPrerogative:
-    def __init__(self, model: GraspModel, clear: Clearance | None = None,
-                 trust_v: float = 0.004, trust_w: float = 0.05, min_trust_v: float = 2.5e-4,
-                 method: str = "virtual") -> None:
+    def __init__(
+        self,
+        model: GraspModel,
+        clear: Clearance | None = None,
+        trust_v: float = 0.004,
+        trust_w: float = 0.05,
+        min_trust_v: float = 2.5e-4,
+        method: str = "virtual",
+        min_gain: float = 1e-3,
+    ) -> None:
         self.model = model
         self.clear = clear or (lambda s: True)
         self.trust_v, self.trust_w = trust_v, trust_w
         self.step_v, self.step_w = trust_v / 2, trust_w / 2
         self.min_trust_v = min_trust_v
         self.method = method
+        self.min_gain = min_gain  # least relative error decrease a task step must bring
         self._qp: dict[tuple[int, ...], HandStep] = {}
 
     def _move(self, state: GraspState, xi: Array) -> GraspState | None:
@@ -81,7 +89,9 @@ class HandPrerogative:
         _, vals, _ = self._fields(state)
         return float(np.sum(np.log(np.maximum(vals, 1e-300))))
 
-    def condition_step(self, state: GraspState) -> HandMove:
+    def condition_step(self, state: GraspState, max_error: float | None = None) -> HandMove:
+        """One move up the fields; with ``max_error`` only one that keeps the task error
+        at or below it (the move's error is then returned too)."""
         model = self.model
         assert model.hand is not None
         pts, vals, grads = self._fields(state)
@@ -100,9 +110,15 @@ class HandPrerogative:
             model.counter.add(res.info)
             if res.info.status.usable:
                 moved = self._move(state, res.twist)
-                if moved is not None and self.conditioning_score(moved) > before + 1e-9:
+                if moved is not None and self.conditioning_score(moved) > before + self.min_gain:
+                    err = None
+                    if max_error is not None:
+                        err = model.error(moved)
+                        if not (err.info.status.usable and err.error <= max_error):
+                            tv, tw = tv / 2, tw / 2
+                            continue
                     self.trust_v, self.trust_w = min(tv * 1.5, 0.01), min(tw * 1.5, 0.1)
-                    return HandMove(moved, None, True)
+                    return HandMove(moved, err, True)
             tv, tw = tv / 2, tw / 2
         self.trust_v, self.trust_w = max(tv, self.min_trust_v), max(tw, 1e-3)
         return HandMove(state, None, False)
@@ -118,8 +134,11 @@ class HandPrerogative:
                 if moved is None:
                     continue
                 err = self.model.error(moved)
-                if err.info.status.usable and err.error < current.error - 1e-12 and (
-                        best is None or err.error < best[1].error):
+                if (
+                    err.info.status.usable
+                    and err.error < current.error * (1 - self.min_gain)
+                    and (best is None or err.error < best[1].error)
+                ):
                     best = (moved, err)
             if best is not None:
                 return HandMove(best[0], best[1], True)
@@ -145,8 +164,9 @@ class HandPrerogative:
         for site in state.sites:
             f = model.hand.finger(site.finger)
             q = state.joints[site.finger]
-            reach.append(FingerReach(f.jacobian(q), q, f.lower, f.upper,
-                                     fingertip_motion(f.fingertip(q))))
+            reach.append(
+                FingerReach(f.jacobian(q), q, f.lower, f.upper, fingertip_motion(f.fingertip(q)))
+            )
         dofs = tuple(r.dof for r in reach)
         qp = self._qp.setdefault(dofs, HandStep(dofs, model.settings.qp_options))
         tv, tw = self.step_v * 2, self.step_w * 2
@@ -157,7 +177,7 @@ class HandPrerogative:
                 moved = self._move(state, res.twist)
                 if moved is not None:
                     err = model.error(moved)
-                    if err.info.status.usable and err.error < current.error - 1e-12:
+                    if err.info.status.usable and err.error < current.error * (1 - self.min_gain):
                         return HandMove(moved, err, True)
             tv, tw = tv / 2, tw / 2
         return HandMove(state, current, False)

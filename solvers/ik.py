@@ -88,9 +88,21 @@ class DifferentialIK:
         damping: float,
         pref: Array | None = None,
         pref_weight: float = 0.0,
-    ):
+        closed_form: bool = True,
+    ) -> QPSolution:
+        """One QP step. When the unconstrained minimizer (a damped least-squares step) lies
+        inside the bounds it is the QP's solution: returned without a solver call."""
         qp = self._qp
         W = pref_weight if pref is not None else 0.0
+        if closed_form and self.options.direct_qp:
+            H = J.T @ J + (damping + W) * np.eye(self.dof)
+            dq = np.linalg.solve(H, J.T @ e + (W * pref if pref is not None else 0.0))
+            if np.all(dq >= np.maximum(lower - q, -max_step)) and np.all(
+                dq <= np.minimum(upper - q, max_step)
+            ):
+                return QPSolution(
+                    dq, np.zeros(self.dof), SolveInfo(SolveStatus.OPTIMAL, "closed-form")
+                )
         qp.set_p(self._P, 2 * (J.T @ J + (damping + W) * np.eye(self.dof)))
         qp.q[:] = -2 * (J.T @ e + (W * pref if pref is not None else 0.0))
         qp.l[:] = np.maximum(lower - q, -max_step)

@@ -4,7 +4,8 @@ It evaluates the task error of the current contact system and migrates the migra
 over the surface to reduce it: the migration QP's tangent-plane steps, restricted to what
 the hand can follow in its current configuration (each finger's joint limits and its
 workspace field), each step re-projected onto the surface and accepted only if the true,
-re-solved task error falls (a trust-region method: the region grows on success and halves on
+re-solved task error falls by at least ``min_gain`` of itself (a trust-region method: the
+region grows on success and halves on
 failure). Sites named in ``fixed_contacts`` never move; without a hand the sites migrate
 freely. It is satisfied when no step within the smallest trust region lowers the error.
 """
@@ -34,11 +35,20 @@ class ObjectStep:
 
 
 class ObjectPrerogative:
-    def __init__(self, model: GraspModel, trust: float = 0.004, min_trust: float = 2e-4,
-                 max_trust: float = 0.01, tol: float = 1e-7, field_floor: float = 0.05):
+    def __init__(
+        self,
+        model: GraspModel,
+        trust: float = 0.004,
+        min_trust: float = 2e-4,
+        max_trust: float = 0.01,
+        tol: float = 1e-7,
+        field_floor: float = 0.05,
+        min_gain: float = 1e-3,
+    ):
         self.model = model
         self.trust, self.min_trust, self.max_trust = trust, min_trust, max_trust
         self.tol = tol
+        self.min_gain = min_gain  # a step must lower the error by this fraction (stall guard)
         self.field_floor = field_floor  # fraction of the finger's best field value
         self._qp: dict[tuple[int, ...], ObjectMigration] = {}
 
@@ -86,14 +96,15 @@ class ObjectPrerogative:
             candidate = self._apply(state, contacts, moving, st.steps)
             if candidate is not None:
                 err = model.error(candidate)
-                if err.info.status.usable and err.error < current.error - 1e-12:
+                if err.info.status.usable and err.error < current.error * (1 - self.min_gain):
                     self.trust = min(self.trust * 1.5, self.max_trust)
                     return ObjectStep(candidate, err, True)
             self.trust /= 2
         return ObjectStep(state, current, False)
 
-    def _apply(self, state: GraspState, contacts: list[PointContact], moving: list[int],
-               steps: Array) -> GraspState | None:
+    def _apply(
+        self, state: GraspState, contacts: list[PointContact], moving: list[int], steps: Array
+    ) -> GraspState | None:
         sites = list(state.sites)
         for k, i in enumerate(moving):
             sp = contacts[i].point
