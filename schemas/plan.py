@@ -54,6 +54,7 @@ class PlanOptions(WireModel):
     capability: Literal["ellipsoid", "torque"] = "ellipsoid"
     hand_method: Literal["virtual", "qp"] = "virtual"
     force_limit: Positive | None = None
+    initial_depth: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 1.0
 
 
 class PlanRequest(WireModel):

@@ -202,6 +202,7 @@ def plan_problem(
         max_iterations=o.max_iterations,
         deadline_s=o.deadline_s,
         hand_method=o.hand_method,
+        initial_depth=o.initial_depth,
     )
 
 
@@ -280,7 +281,7 @@ def plan_out(pid: str, req: PlanRequest, result: Plan) -> wire_plan.Plan:
         id=pid,
         status=result.status,
         message=result.message,
-        hand=req.hand,  # type: ignore[arg-type]
+        hand=req.hand,
         hand_pose=None if state.T_world_palm is None else matrix_to_pose(state.T_world_palm),
         contacts=contacts,
         fingers=fingers,

@@ -17,9 +17,11 @@ Automatic initial state (when the request gives none): without a hand, n sites s
 evenly around the object's equator (its xy plane). With a hand and no hand pose, the palm
 faces the object (palm x toward the object's centre), the object's z axis across the
 fingers (palm y), and the object's centre sits beyond the fingers' mean nominal fingertip
-by the object's extent, the fingertip radius and the virtual margin, so the fingertips
-start just off its near side; each site is then the surface point nearest its finger's
-nominal fingertip.
+by ``initial_depth`` times (the object's extent + the fingertip radius + the virtual
+margin): at 1 (the default) the fingertips start just off its near side, at 0 the object's
+centre is at their mean, so they start around it. Each site is then the surface point
+nearest its finger's nominal fingertip; if a finger cannot reach its site, the hand is
+brought closer in 5 mm steps (up to 4 cm).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,6 +50,8 @@ from solvers.task import task_set
 from solvers.task_error import TaskErrorResult
 
 Array = NDArray[np.float64]
+PlanStatus = Literal["converged", "stalled", "deadline", "infeasible", "unreachable"]
+Agent = Literal["initial", "object", "hand"]
 
 
 @dataclass(frozen=True)
@@ -66,12 +71,13 @@ class PlanProblem:
     max_iterations: int = 300
     deadline_s: float = 10.0
     hand_method: str = "virtual"
+    initial_depth: float = 1.0  # automatic hand pose: 1 fingertips off the near side, 0 around
 
 
 @dataclass(frozen=True)
 class TrajectoryStep:
     iteration: int
-    agent: str  # "initial" | "object" | "hand"
+    agent: Agent
     task_error: float
     T_world_palm: Array | None
     sites: Array  # (n, 3) world
@@ -80,7 +86,7 @@ class TrajectoryStep:
 
 @dataclass(frozen=True)
 class Plan:
-    status: str
+    status: PlanStatus
     state: GraspState
     error: TaskErrorResult
     metrics: GraspMetrics
@@ -112,7 +118,8 @@ def _auto_hand_pose(problem: PlanProblem, approach: float = 0.0) -> Array:
     far = surface.project(np.array([10 * surface.bounding_radius, 0.0, 0.0]))
     extent = float(far.position[0])
     r = max(hand.finger(f).tip_radius for f in problem.fingers)
-    c = mean + np.array([extent + r + problem.settings.virtual_margin - approach, 0.0, 0.0])
+    depth = problem.initial_depth * (extent + r + problem.settings.virtual_margin)
+    c = mean + np.array([depth - approach, 0.0, 0.0])
     T_palm_obj = np.eye(4)
     T_palm_obj[:3, :3] = np.column_stack([[-1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
     T_palm_obj[:3, 3] = c
@@ -179,7 +186,7 @@ class ConditioningAgent:
             return True
         return self.clearance.minimum(state) >= self._floor - 1e-6
 
-    def _record(self, it: int, agent: str, state: GraspState, err: float) -> TrajectoryStep:
+    def _record(self, it: int, agent: Agent, state: GraspState, err: float) -> TrajectoryStep:
         cond = {}
         if self.problem.hand is not None:
             for site in state.sites:
@@ -220,7 +227,8 @@ class ConditioningAgent:
         obj = ObjectPrerogative(model)
         hand = HandPrerogative(model, self._clear, method=p.hand_method) if p.hand else None
         object_done = False
-        status, it = "stalled", 0
+        status: PlanStatus = "stalled"
+        it = 0
         for it in range(1, p.max_iterations + 1):
             if time.perf_counter() - t0 > p.deadline_s:
                 status = "deadline"
@@ -307,7 +315,7 @@ class ConditioningAgent:
 
     def _finish(
         self,
-        status: str,
+        status: PlanStatus,
         state: GraspState,
         err: TaskErrorResult,
         traj: Sequence[TrajectoryStep],

@@ -101,7 +101,9 @@ class DifferentialIK:
                 dq <= np.minimum(upper - q, max_step)
             ):
                 return QPSolution(
-                    dq, np.zeros(self.dof), SolveInfo(SolveStatus.OPTIMAL, "closed-form")
+                    np.asarray(dq, dtype=np.float64),
+                    np.zeros(self.dof),
+                    SolveInfo(SolveStatus.OPTIMAL, "closed-form"),
                 )
         qp.set_p(self._P, 2 * (J.T @ J + (damping + W) * np.eye(self.dof)))
         qp.q[:] = -2 * (J.T @ e + (W * pref if pref is not None else 0.0))

@@ -32,3 +32,11 @@ def any_hand(request: pytest.FixtureRequest) -> Hand:
 @pytest.fixture(scope="session", params=["puma560", "panda", "ur5"])
 def any_arm(request: pytest.FixtureRequest) -> Arm:
     return load_arm(request.param)
+
+
+@pytest.fixture(scope="session")
+def workspace_cache(tmp_path_factory: pytest.TempPathFactory):
+    """A session cache folder for workspace models (2^16 samples: quick to build)."""
+    from robot_models.workspace import BuildParameters
+
+    return tmp_path_factory.mktemp("workspaces"), BuildParameters(samples=2**16)

@@ -1,0 +1,249 @@
+"""Plans: the paper's four experiments and the Allegro grasps, checked as a robot would."""
+
+from __future__ import annotations
+
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robot_models.registry import load_hand
+from schemas.analysis import AnalysisRequest
+from schemas.plan import Plan, PlanRequest
+from service.convert import run_analysis, run_plan, surface_of
+from tests.test_cli import run
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+NAMES = [
+    "fig4_two_sites",
+    "fig5_index_isotropic",
+    "fig6_index_minus_y",
+    "fig7_four_fingers",
+    "fig7_three_fingers",
+    "fig7_thumb_index",
+    "allegro_sphere",
+    "allegro_cylinder",
+]
+_PLANS: dict[str, tuple[PlanRequest, Plan]] = {}
+
+
+def request(name: str) -> PlanRequest:
+    return PlanRequest.model_validate_json((EXAMPLES / f"{name}.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def plans(workspace_cache):
+    cache, params = workspace_cache
+
+    def get(name: str) -> tuple[PlanRequest, Plan]:
+        if name not in _PLANS:
+            req = request(name)
+            _PLANS[name] = (req, run_plan(req, cache, params))
+        return _PLANS[name]
+
+    return get
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_plan_is_a_grasp_a_robot_can_take(plans, name: str) -> None:
+    """Contacts on the surface; fingertip centres at contact + (radius + margin) normal
+    (forward kinematics of the returned joints, within 1 mm); joints within limits; the hand
+    clear of the object; converged."""
+    req, plan = plans(name)
+    assert plan.status == "converged", plan.message
+    surface = surface_of(req.object)
+    for c in plan.contacts:
+        assert abs(surface.signed_distance(surface.to_object(c.position))) < 1e-9
+    if req.hand is None:
+        return
+    hand = load_hand(req.hand)
+    assert plan.hand_pose is not None
+    T = np.array(plan.hand_pose.matrix).reshape(4, 4)
+    margin = req.options.virtual_margin
+    for c, fo in zip(plan.contacts, plan.fingers, strict=True):
+        f = hand.finger(fo.name)
+        q = np.array([fo.joints[j] for j in f.joint_names])
+        assert f.within_limits(q)
+        tip = T[:3, :3] @ f.fingertip(q) + T[:3, 3]
+        expected = np.array(c.position) + (f.tip_radius + margin) * np.array(c.normal)
+        assert np.linalg.norm(tip - expected) < 1e-3
+    assert min(plan.clearance.values()) >= 0.0, plan.clearance
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_reported_error_is_a_fresh_evaluation(plans, name: str) -> None:
+    """Re-evaluating the final grasp through the analysis entry point (contacts from the
+    fingertips at the returned hand pose and joints) gives the plan's task error."""
+    req, plan = plans(name)
+    doc: dict = {
+        "object": json.loads(req.object.model_dump_json()),
+        "task": json.loads(req.task.model_dump_json()),
+        "friction": req.friction,
+    }
+    if req.hand is None:
+        doc["contacts"] = [{"position": c.position} for c in plan.contacts]
+    else:
+        assert plan.hand_pose is not None
+        doc.update(
+            hand=req.hand,
+            contacts=[{"finger": c.finger} for c in plan.contacts],
+            hand_pose={
+                "position": plan.hand_pose.position,
+                "quaternion": plan.hand_pose.quaternion,
+            },
+            joints={k: v for f in plan.fingers for k, v in f.joints.items()},
+        )
+    fresh = run_analysis(AnalysisRequest.model_validate(doc))
+    assert fresh.metrics.task_error == pytest.approx(plan.metrics.task_error, rel=1e-4, abs=1e-6)
+    assert fresh.metrics.wrench_rank == plan.metrics.wrench_rank
+
+
+def test_fig4_migration_complements_the_fixed_site(plans) -> None:
+    """Fig. 4: the error falls at every accepted step and stays above zero (rank < 6); the
+    fixed site stays, the migrating one ends opposite it."""
+    _, plan = plans("fig4_two_sites")
+    errors = [t.task_error for t in plan.trajectory]
+    assert all(b < a for a, b in itertools.pairwise(errors))
+    assert errors[-1] > 0.1 and plan.metrics.wrench_rank < 6
+    assert len(plan.trajectory) > 5
+    start, end = plan.trajectory[0].contacts, plan.trajectory[-1].contacts
+    assert np.allclose(start[0], end[0])
+    assert plan.contacts[0].surface is not None and plan.contacts[1].surface is not None
+    assert abs(plan.contacts[1].surface.u) > np.pi / 2  # on the far side of the fixed site
+
+
+CYLINDER_CENTRE = np.array([0.5, 0.0, 0.3])
+
+
+def _axis_distance(step) -> float:
+    p = np.array(step.hand_pose.position)
+    return float(np.hypot(*(p - CYLINDER_CENTRE)[:2]))
+
+
+def test_fig5_hand_conditions_the_index_finger(plans) -> None:
+    """Fig. 5: the object's state cannot be improved (no migration); the hand frame moves to
+    where the index finger is better conditioned."""
+    _, plan = plans("fig5_index_isotropic")
+    assert all(t.agent != "object" for t in plan.trajectory)
+    first, last = plan.trajectory[0], plan.trajectory[-1]
+    assert last.conditioning["index"].index > first.conditioning["index"].index
+    assert np.linalg.norm(np.subtract(last.hand_pose.position, first.hand_pose.position)) > 1e-4
+
+
+def test_fig6_object_migrates_first_and_the_hand_complies(plans) -> None:
+    """Fig. 6: with a preferred force along -y the site migrates to where the finger can push
+    in -y (the cylinder's +y side), the hand following it; the task phase comes after."""
+    _, plan = plans("fig6_index_minus_y")
+    agents = [t.agent for t in plan.trajectory]
+    assert agents[1] == "object"
+    site0, site1 = np.array(plan.trajectory[0].contacts[0]), np.array(plan.contacts[0].position)
+    assert np.linalg.norm(site1 - site0) > 0.02
+    assert plan.contacts[0].normal[1] > 0.8  # the site faces +y: the finger pushes along -y
+    assert plan.trajectory[-1].task_error < 0.5 * plan.trajectory[0].task_error
+    last_object = max(i for i, a in enumerate(agents) if a == "object")
+    assert any(a == "hand" for a in agents[last_object + 1 :])
+    assert _axis_distance(plan.trajectory[-1]) < _axis_distance(plan.trajectory[0])
+
+
+@pytest.mark.parametrize(
+    "name,fingers,rank",
+    [("fig7_four_fingers", 4, 6), ("fig7_three_fingers", 3, 6), ("fig7_thumb_index", 2, 5)],
+)
+def test_fig7_grasps(plans, name: str, fingers: int, rank: int) -> None:
+    """Fig. 7: four (and three) fingertip contacts reach rank 6; thumb + index cannot
+    (two point contacts leave the torque about their line); the hand frame moves through
+    intermediate poses."""
+    _, plan = plans(name)
+    assert len(plan.contacts) == fingers and plan.metrics.wrench_rank == rank
+    poses = {tuple(np.round(t.hand_pose.position, 6)) for t in plan.trajectory}
+    assert len(poses) >= 3
+    assert plan.trajectory[-1].task_error < plan.trajectory[0].task_error
+
+
+@pytest.mark.parametrize("name", ["allegro_sphere", "allegro_cylinder"])
+def test_allegro_grasps(plans, name: str) -> None:
+    """The Allegro hand (a third-party URDF) starting around the object closes on it."""
+    _, plan = plans(name)
+    assert plan.metrics.wrench_rank == 6 and plan.metrics.force_closure
+    assert plan.metrics.epsilon > 0
+
+
+def _moved(req: PlanRequest, X: np.ndarray) -> PlanRequest:
+    from robot_models.transforms import matrix_to_quaternion, pose_matrix
+
+    pose = req.object.pose
+    T = X @ pose_matrix(pose.position, pose.quaternion)
+    doc = json.loads(req.model_dump_json())
+    doc["object"]["pose"] = {
+        "position": list(T[:3, 3]),
+        "quaternion": list(matrix_to_quaternion(T[:3, :3])),
+    }
+    return PlanRequest.model_validate(doc)
+
+
+@pytest.mark.parametrize("name", ["fig4_two_sites", "fig5_index_isotropic"])
+def test_rigid_motion_moves_the_plan_with_it(workspace_cache, plans, name: str) -> None:
+    """Moving object (and so the automatic hand pose) rigidly moves the plan; the task
+    (object frame) and so the errors are unchanged."""
+    from robot_models.transforms import pose_matrix
+
+    cache, params = workspace_cache
+    req, plan = plans(name)
+    X = pose_matrix([0.1, -0.2, 0.05], [0.0, 0.0, np.sin(0.35), np.cos(0.35)])
+    moved = run_plan(_moved(req, X), cache, params)
+    assert moved.metrics.task_error == pytest.approx(plan.metrics.task_error, rel=1e-6)
+    for a, b in zip(plan.contacts, moved.contacts, strict=True):
+        np.testing.assert_allclose(X[:3, :3] @ a.position + X[:3, 3], b.position, atol=1e-6)
+    if plan.hand_pose is not None:
+        assert moved.hand_pose is not None
+        Ta = np.array(plan.hand_pose.matrix).reshape(4, 4)
+        np.testing.assert_allclose(
+            X @ Ta, np.array(moved.hand_pose.matrix).reshape(4, 4), atol=1e-6
+        )
+
+
+def test_plans_are_deterministic(workspace_cache, plans) -> None:
+    cache, params = workspace_cache
+    req, plan = plans("fig5_index_isotropic")
+    again = run_plan(req, cache, params)
+    strip = {"solver"}
+    assert again.model_dump(exclude=strip) == plan.model_dump(exclude=strip)
+
+
+def test_plan_command_writes_the_plan(tmp_path, workspace_cache) -> None:
+    cache, _ = workspace_cache
+    out = tmp_path / "plan.json"
+    res = run(
+        "plan",
+        str(EXAMPLES / "fig4_two_sites.json"),
+        "--out",
+        str(out),
+        env={"GRASP_SOCIETY_CACHE_DIR": str(cache)},
+    )
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "converged" and doc["metrics"]["wrench_rank"] == 5
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+@pytest.mark.parametrize(
+    "patch,needle",
+    [
+        ({"fingers": ["index", "index"]}, "repeat"),
+        ({"fixed_contacts": ["pinky"]}, "fixed_contacts"),
+        ({"fingers": ["pinky"]}, "pinky"),
+        ({"hand": "shadow"}, "shadow"),
+        ({"options": {"deadline_s": -1}}, "deadline_s"),
+    ],
+)
+def test_bad_plan_requests_exit_2(tmp_path, capsys, workspace_cache, patch, needle) -> None:
+    from service.cli import main
+
+    doc = json.loads((EXAMPLES / "fig5_index_isotropic.json").read_text())
+    doc.update(patch)
+    f = tmp_path / "req.json"
+    f.write_text(json.dumps(doc))
+    assert main(["plan", str(f)]) == 2
+    assert needle in capsys.readouterr().err
