@@ -106,7 +106,7 @@ class Plan(WireModel):
     hand: str | None
     hand_pose: PoseOut | None
     contacts: list[ContactOut]
-    fingers: list[FingerOut]
+    fingers: list[FingerOut]  # every finger of the hand: site holders first, then idle ones
     metrics: Metrics
     clearance: dict[str, Finite]
     trajectory: list[TrajectoryStep]

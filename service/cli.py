@@ -156,6 +156,56 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+FIGURE_EXAMPLES = (
+    "fig4_two_sites",
+    "fig5_index_isotropic",
+    "fig6_index_minus_y",
+    "fig7_four_fingers",
+    "fig7_three_fingers",
+    "fig7_thumb_index",
+    "allegro_sphere",
+    "allegro_cylinder",
+)
+
+
+def _examples_dir() -> Path:
+    here = Path(__file__).resolve().parent.parent / "examples"
+    if not here.is_dir():
+        raise UsageError("the examples/ folder is not here: run from a source checkout")
+    return here
+
+
+def _figures(args: argparse.Namespace) -> int:
+    from schemas.plan import PlanRequest
+    from service.convert import run_plan
+    from service.figures import render
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = get_settings()
+    params = BuildParameters(
+        resolution=settings.workspace_resolution, samples=settings.workspace_samples
+    )
+    names = args.only or FIGURE_EXAMPLES
+    for k, name in enumerate(names, start=1):
+        path = _examples_dir() / f"{name}.json"
+        if not path.is_file():
+            raise UsageError(f"no example {name!r}; examples: {', '.join(FIGURE_EXAMPLES)}")
+        print(f"[{k}/{len(names)}] {name}: planning", file=sys.stderr, flush=True)
+        req = PlanRequest.model_validate_json(path.read_text(encoding="utf-8"))
+        plan = run_plan(req, settings.cache_dir, params)
+        png = render(req, plan, name)
+        target = out / f"{name}.png"
+        tmp = target.with_name(target.name + ".tmp")
+        tmp.write_bytes(png)
+        tmp.replace(target)
+        print(
+            f"{target}: {plan.status}, task error {plan.metrics.task_error:.4g}, "
+            f"rank {plan.metrics.wrench_rank}, {plan.solver.total_time_s:.2f} s"
+        )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="grasp-society",
@@ -175,6 +225,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("request", help="plan request file (see examples/fig*.json)")
     p.add_argument("--out", help="write the plan to this file instead of stdout")
     p.set_defaults(run=_plan)
+    p = sub.add_parser("figures", help="plan the paper's experiments and draw their figures")
+    p.add_argument("--out", default="docs/figures", help="folder for the PNGs (docs/figures)")
+    p.add_argument("--only", nargs="+", metavar="EXAMPLE", help="just these examples")
+    p.set_defaults(run=_figures)
     p = sub.add_parser("analyze", help="evaluate a given grasp (JSON request) and print JSON")
     p.add_argument("request", help="analysis request file (see examples/analysis_*.json)")
     p.set_defaults(run=_analyze)

@@ -247,14 +247,16 @@ def plan_out(pid: str, req: PlanRequest, result: Plan) -> wire_plan.Plan:
         contacts.append(_contact_out(state, i, F, hand))
     fingers = []
     if hand is not None:
-        for site in state.sites:
-            f = hand.finger(site.finger)
-            q = state.joints.get(site.finger, f.nominal)
+        # Every finger: those holding a site first, then the idle ones where they are parked.
+        held = [s.finger for s in state.sites]
+        for name in held + [n for n in hand.finger_names if n not in held]:
+            f = hand.finger(name)
+            q = state.joints.get(name, f.nominal)
             cond = f.conditioning(q)
             fingers.append(
                 wire.FingerOut(
-                    name=site.finger,
-                    joints=hand.finger_joints(site.finger, q),
+                    name=name,
+                    joints=hand.finger_joints(name, q),
                     conditioning=wire.ConditioningOut(
                         weight=cond.weight,
                         index=cond.index,

@@ -62,7 +62,11 @@ def test_plan_is_a_grasp_a_robot_can_take(plans, name: str) -> None:
     assert plan.hand_pose is not None
     T = np.array(plan.hand_pose.matrix).reshape(4, 4)
     margin = req.options.virtual_margin
-    for c, fo in zip(plan.contacts, plan.fingers, strict=True):
+    assert {fo.name for fo in plan.fingers} == set(hand.finger_names)  # idle ones too
+    by_name = {fo.name: fo for fo in plan.fingers}
+    for c in plan.contacts:
+        assert c.finger is not None
+        fo = by_name[c.finger]
         f = hand.finger(fo.name)
         q = np.array([fo.joints[j] for j in f.joint_names])
         assert f.within_limits(q)
