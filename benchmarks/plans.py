@@ -1,0 +1,69 @@
+"""Plan latency of the paper's experiments and the Allegro grasps.
+
+For each example request: the median wall time of the whole plan (the Conditioning agent's
+run, workspace models already loaded), the number of subproblem solves, the time spent
+inside the solver libraries and its share of the total, the plan's iterations and result.
+Single-threaded BLAS (one core). The paper's four-finger plan took 5.6 s of VAX 750 CPU.
+
+    python benchmarks/plans.py [--repeat 5] [--json OUT]
+"""
+
+from __future__ import annotations
+
+import os
+
+for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from schemas.plan import PlanRequest  # noqa: E402
+from service.convert import plan_problem  # noqa: E402
+from service.settings import get_settings  # noqa: E402
+from solvers.conditioning_agent import plan  # noqa: E402
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+NAMES = ["fig4_two_sites", "fig5_index_isotropic", "fig6_index_minus_y", "fig7_four_fingers",
+         "fig7_three_fingers", "fig7_thumb_index", "allegro_sphere", "allegro_cylinder"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    settings = get_settings()
+    rows = []
+    for name in NAMES:
+        req = PlanRequest.model_validate_json((EXAMPLES / f"{name}.json").read_text())
+        problem = plan_problem(req, settings.cache_dir)  # loads (or builds) workspace models
+        times, results = [], []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            results.append(plan(problem))
+            times.append(time.perf_counter() - t0)
+        r = results[int(np.argsort(times)[len(times) // 2])]
+        wall = float(np.median(times))
+        rows.append({"example": name, "wall_ms": 1e3 * wall, "solves": r.solves,
+                     "solver_ms": 1e3 * r.solve_time_s, "solver_share": r.solve_time_s / wall,
+                     "iterations": r.iterations, "status": r.status,
+                     "task_error": r.error.error, "rank": r.metrics.wrench_rank,
+                     "force_closure": r.metrics.force_closure})
+    print("| example | wall [ms] | solves | in solvers [ms] | share in solvers | iterations | "
+          "status | task error | rank | closure |")
+    print("|---|---:|---:|---:|---:|---:|---|---:|---:|:---:|")
+    for x in rows:
+        print(f"| {x['example']} | {x['wall_ms']:.0f} | {x['solves']} | {x['solver_ms']:.0f} | "
+              f"{100 * x['solver_share']:.0f} % | {x['iterations']} | {x['status']} | "
+              f"{x['task_error']:.3g} | {x['rank']} | {'yes' if x['force_closure'] else 'no'} |")
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2))
+
+
+if __name__ == "__main__":
+    main()
