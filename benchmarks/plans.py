@@ -28,8 +28,16 @@ from service.settings import get_settings  # noqa: E402
 from solvers.conditioning_agent import plan  # noqa: E402
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-NAMES = ["fig4_two_sites", "fig5_index_isotropic", "fig6_index_minus_y", "fig7_four_fingers",
-         "fig7_three_fingers", "fig7_thumb_index", "allegro_sphere", "allegro_cylinder"]
+NAMES = [
+    "fig4_two_sites",
+    "fig5_index_isotropic",
+    "fig6_index_minus_y",
+    "fig7_four_fingers",
+    "fig7_three_fingers",
+    "fig7_thumb_index",
+    "allegro_sphere",
+    "allegro_cylinder",
+]
 
 
 def main() -> None:
@@ -49,18 +57,31 @@ def main() -> None:
             times.append(time.perf_counter() - t0)
         r = results[int(np.argsort(times)[len(times) // 2])]
         wall = float(np.median(times))
-        rows.append({"example": name, "wall_ms": 1e3 * wall, "solves": r.solves,
-                     "solver_ms": 1e3 * r.solve_time_s, "solver_share": r.solve_time_s / wall,
-                     "iterations": r.iterations, "status": r.status,
-                     "task_error": r.error.error, "rank": r.metrics.wrench_rank,
-                     "force_closure": r.metrics.force_closure})
-    print("| example | wall [ms] | solves | in solvers [ms] | share in solvers | iterations | "
-          "status | task error | rank | closure |")
+        rows.append(
+            {
+                "example": name,
+                "wall_ms": 1e3 * wall,
+                "solves": r.solves,
+                "solver_ms": 1e3 * r.solve_time_s,
+                "solver_share": r.solve_time_s / wall,
+                "iterations": r.iterations,
+                "status": r.status,
+                "task_error": r.error.error,
+                "rank": r.metrics.wrench_rank,
+                "force_closure": r.metrics.force_closure,
+            }
+        )
+    print(
+        "| example | wall [ms] | solves | in solvers [ms] | share in solvers | iterations | "
+        "status | task error | rank | closure |"
+    )
     print("|---|---:|---:|---:|---:|---:|---|---:|---:|:---:|")
     for x in rows:
-        print(f"| {x['example']} | {x['wall_ms']:.0f} | {x['solves']} | {x['solver_ms']:.0f} | "
-              f"{100 * x['solver_share']:.0f} % | {x['iterations']} | {x['status']} | "
-              f"{x['task_error']:.3g} | {x['rank']} | {'yes' if x['force_closure'] else 'no'} |")
+        print(
+            f"| {x['example']} | {x['wall_ms']:.0f} | {x['solves']} | {x['solver_ms']:.0f} | "
+            f"{100 * x['solver_share']:.0f} % | {x['iterations']} | {x['status']} | "
+            f"{x['task_error']:.3g} | {x['rank']} | {'yes' if x['force_closure'] else 'no'} |"
+        )
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))
 
