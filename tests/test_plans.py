@@ -251,3 +251,25 @@ def test_bad_plan_requests_exit_2(tmp_path, capsys, workspace_cache, patch, need
     f.write_text(json.dumps(doc))
     assert main(["plan", str(f)]) == 2
     assert needle in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "options,status", [({"deadline_s": 1e-6}, "deadline"), ({"max_iterations": 2}, "stalled")]
+)
+def test_deadline_and_stall_end_a_plan_with_its_status(workspace_cache, options, status) -> None:
+    """A plan cut short is a result with a status (and a valid grasp), not an error."""
+    cache, params = workspace_cache
+    doc = json.loads((EXAMPLES / "fig6_index_minus_y.json").read_text())
+    doc["options"] = options
+    plan = run_plan(PlanRequest.model_validate(doc), cache, params)
+    assert plan.status == status
+    assert plan.metrics.task_error is not None and plan.contacts
+
+
+def test_unreachable_initial_contacts_are_a_status(workspace_cache) -> None:
+    """A hand pose from which the finger cannot reach its site: 'unreachable', no exception."""
+    cache, params = workspace_cache
+    doc = json.loads((EXAMPLES / "fig5_index_isotropic.json").read_text())
+    doc["initial"] = {"hand_pose": {"position": [0.0, 0.0, 0.0]}}  # 0.5 m from the object
+    plan = run_plan(PlanRequest.model_validate(doc), cache, params)
+    assert plan.status == "unreachable" and plan.message
