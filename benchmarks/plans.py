@@ -24,20 +24,12 @@ import numpy as np  # noqa: E402
 
 from schemas.plan import PlanRequest  # noqa: E402
 from service.convert import plan_problem  # noqa: E402
+from service.examples import EXAMPLE_PLANS, examples_dir  # noqa: E402
 from service.settings import get_settings  # noqa: E402
 from solvers.conditioning_agent import plan  # noqa: E402
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-NAMES = [
-    "fig4_two_sites",
-    "fig5_index_isotropic",
-    "fig6_index_minus_y",
-    "fig7_four_fingers",
-    "fig7_three_fingers",
-    "fig7_thumb_index",
-    "allegro_sphere",
-    "allegro_cylinder",
-]
+EXAMPLES = examples_dir()
+NAMES = list(EXAMPLE_PLANS)
 
 
 def main() -> None:

@@ -8,16 +8,20 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TypeVar
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from robot_models.errors import RobotModelError
 from robot_models.hand import Hand
 from robot_models.registry import arm_entries, hand_entries, load_arm, load_hand
 from robot_models.spec import HandSpec
 from robot_models.workspace import BuildParameters, load_or_build
+from service.examples import EXAMPLE_PLANS, examples_dir
 from service.settings import get_settings
 from solvers.errors import SolversError
+
+M = TypeVar("M", bound=BaseModel)
 
 
 class UsageError(Exception):
@@ -115,15 +119,20 @@ def _validation_message(exc: ValidationError) -> str:
     return f"invalid request: {where}: {first['msg']}{more}"
 
 
+def _load_request(path: str, model: type[M]) -> M:
+    """The request file validated as ``model``; a UsageError naming the field otherwise."""
+    data = _read_json(path)
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise UsageError(_validation_message(exc)) from exc
+
+
 def _analyze(args: argparse.Namespace) -> int:
     from schemas.analysis import AnalysisRequest
     from service.convert import run_analysis
 
-    data = _read_json(args.request)
-    try:
-        request = AnalysisRequest.model_validate(data)
-    except ValidationError as exc:
-        raise UsageError(_validation_message(exc)) from exc
+    request = _load_request(args.request, AnalysisRequest)
     print(run_analysis(request).model_dump_json(indent=2))
     return 0
 
@@ -132,11 +141,7 @@ def _plan(args: argparse.Namespace) -> int:
     from schemas.plan import PlanRequest
     from service.convert import run_plan
 
-    data = _read_json(args.request)
-    try:
-        request = PlanRequest.model_validate(data)
-    except ValidationError as exc:
-        raise UsageError(_validation_message(exc)) from exc
+    request = _load_request(args.request, PlanRequest)
     settings = get_settings()
     params = BuildParameters(
         resolution=settings.workspace_resolution, samples=settings.workspace_samples
@@ -156,25 +161,6 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
-FIGURE_EXAMPLES = (
-    "fig4_two_sites",
-    "fig5_index_isotropic",
-    "fig6_index_minus_y",
-    "fig7_four_fingers",
-    "fig7_three_fingers",
-    "fig7_thumb_index",
-    "allegro_sphere",
-    "allegro_cylinder",
-)
-
-
-def _examples_dir() -> Path:
-    here = Path(__file__).resolve().parent.parent / "examples"
-    if not here.is_dir():
-        raise UsageError("the examples/ folder is not here: run from a source checkout")
-    return here
-
-
 def _figures(args: argparse.Namespace) -> int:
     from schemas.plan import PlanRequest
     from service.convert import run_plan
@@ -186,11 +172,11 @@ def _figures(args: argparse.Namespace) -> int:
     params = BuildParameters(
         resolution=settings.workspace_resolution, samples=settings.workspace_samples
     )
-    names = args.only or FIGURE_EXAMPLES
+    names = args.only or EXAMPLE_PLANS
     for k, name in enumerate(names, start=1):
-        path = _examples_dir() / f"{name}.json"
+        path = examples_dir() / f"{name}.json"
         if not path.is_file():
-            raise UsageError(f"no example {name!r}; examples: {', '.join(FIGURE_EXAMPLES)}")
+            raise UsageError(f"no example {name!r}; examples: {', '.join(EXAMPLE_PLANS)}")
         print(f"[{k}/{len(names)}] {name}: planning", file=sys.stderr, flush=True)
         req = PlanRequest.model_validate_json(path.read_text(encoding="utf-8"))
         plan = run_plan(req, settings.cache_dir, params)

@@ -21,7 +21,9 @@ from schemas.plan import PlanRequest
 from solvers.analysis import Analysis, TaskSpec, analyze_hand, analyze_points
 from solvers.conditioning_agent import Plan, PlanProblem, plan
 from solvers.grasp_model import PlanSettings
+from solvers.metrics import GraspMetrics
 from solvers.status import SolverOptions
+from solvers.task_error import TaskErrorResult
 
 
 def pose_to_matrix(pose: Pose) -> np.ndarray:
@@ -92,6 +94,18 @@ def _num(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def _metrics_out(e: TaskErrorResult, m: GraspMetrics) -> wire.Metrics:
+    return wire.Metrics(
+        task_error=_num(e.error),
+        error_vector=[_num(x) for x in e.error_vector],
+        wrench_rank=m.wrench_rank,
+        epsilon=m.epsilon,
+        min_singular_value=m.min_singular_value,
+        isotropy=m.isotropy,
+        force_closure=m.force_closure,
+    )
+
+
 def analysis_out(a: Analysis, solver: str) -> wire.Analysis:
     e = a.error
     contacts = []
@@ -126,15 +140,7 @@ def analysis_out(a: Analysis, solver: str) -> wire.Analysis:
     m = a.metrics
     return wire.Analysis(
         status=str(a.status),
-        metrics=wire.Metrics(
-            task_error=_num(e.error),
-            error_vector=[_num(x) for x in e.error_vector],
-            wrench_rank=m.wrench_rank,
-            epsilon=m.epsilon,
-            min_singular_value=m.min_singular_value,
-            isotropy=m.isotropy,
-            force_closure=m.force_closure,
-        ),
+        metrics=_metrics_out(e, m),
         contacts=contacts,
         fingers=fingers,
         forces=wire.Forces(
@@ -287,15 +293,7 @@ def plan_out(pid: str, req: PlanRequest, result: Plan) -> wire_plan.Plan:
         hand_pose=None if state.T_world_palm is None else matrix_to_pose(state.T_world_palm),
         contacts=contacts,
         fingers=fingers,
-        metrics=wire.Metrics(
-            task_error=_num(e.error),
-            error_vector=[_num(x) for x in e.error_vector],
-            wrench_rank=m.wrench_rank,
-            epsilon=m.epsilon,
-            min_singular_value=m.min_singular_value,
-            isotropy=m.isotropy,
-            force_closure=m.force_closure,
-        ),
+        metrics=_metrics_out(e, m),
         clearance={k: float(v) for k, v in result.clearance.items()},
         trajectory=traj,
         iterations=result.iterations,

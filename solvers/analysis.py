@@ -22,10 +22,10 @@ from robot_models.surfaces.base import Surface, SurfacePoint
 from solvers.capability import worst_status
 from solvers.contact_system import (
     ContactSystem,
-    ellipsoid_from_pcas,
+    fingertip_system,
     from_contacts,
+    nominal_sigma,
     normal_force_bound,
-    torque_polytope,
 )
 from solvers.errors import SubproblemError
 from solvers.grasp_forces import GraspForceOptimization, GraspForces
@@ -78,19 +78,6 @@ class Analysis:
     total_time_s: float
 
 
-def _system(
-    contacts: list[PointContact],
-    capability: str,
-    caps: list[Array] | None,
-    torques: list[tuple[Array, Array]] | None,
-) -> ContactSystem:
-    if capability == "torque" and torques is not None:
-        return from_contacts(
-            contacts, "torque", B=[t[0] for t in torques], b=[t[1] for t in torques]
-        )
-    return from_contacts(contacts, "ellipsoid", A=np.stack(caps or []))
-
-
 def analyze_points(
     surface: Surface,
     points_world: ArrayLike,
@@ -106,8 +93,8 @@ def analyze_points(
         raise SubproblemError("contact points must be an (n, 3) array with n >= 1")
     L = _torque_scale(surface, task)
     contacts = [PointContact(surface.project_world(x), friction, L) for x in P]
-    caps = [normal_force_bound(force_limit) for _ in contacts]
-    system = _system(contacts, "ellipsoid", caps, None)
+    A = np.stack([normal_force_bound(force_limit) for _ in contacts])
+    system = from_contacts(contacts, "ellipsoid", A=A)
     reports_in = [(None, c, 0.0) for c in contacts]
     return _evaluate(surface, system, reports_in, (), task, options, error_model)
 
@@ -134,24 +121,29 @@ def analyze_hand(
     q_full = hand.configuration(joints)
     L = _torque_scale(surface, task)
     R_object_palm = surface.pose[:3, :3].T @ T[:3, :3]
-    contacts, caps, torques, reports_in, finger_reports = [], [], [], [], []
+    contacts, qs, reports_in, finger_reports = [], [], [], []
     for name in fingers:
         f = hand.finger(name)
         q = q_full[f.chain.q_indices]
-        tip_palm = f.fingertip(q)
-        tip_world = T[:3, :3] @ tip_palm + T[:3, 3]
-        sp = surface.project_world(tip_world)
-        c = PointContact(sp, friction, L)
-        cond = f.conditioning(q)
-        sigma_ref = float(f.conditioning(f.nominal).singular_values[0])
-        caps.append(ellipsoid_from_pcas(cond, R_object_palm, c, hand.spec.force_limit, sigma_ref))
-        tau_max = hand.spec.force_limit * sigma_ref
-        torques.append(torque_polytope(f.jacobian(q), cond.weight, R_object_palm, c, tau_max))
+        tip_world = T[:3, :3] @ f.fingertip(q) + T[:3, 3]
+        c = PointContact(surface.project_world(tip_world), friction, L)
         contacts.append(c)
+        qs.append(q)
         gap = surface.signed_distance(surface.to_object(tip_world)) - f.tip_radius
         reports_in.append((name, c, gap))
-        finger_reports.append(FingerReport(name, hand.finger_joints(name, q), cond, tip_world))
-    system = _system(contacts, capability, caps, torques)
+        finger_reports.append(
+            FingerReport(name, hand.finger_joints(name, q), f.conditioning(q), tip_world)
+        )
+    fs = [hand.finger(n) for n in fingers]
+    system = fingertip_system(
+        contacts,
+        fs,
+        qs,
+        R_object_palm,
+        hand.spec.force_limit,
+        [nominal_sigma(f) for f in fs],
+        capability,
+    )
     return _evaluate(surface, system, reports_in, tuple(finger_reports), task, options, error_model)
 
 

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robot_models.conditioning import Conditioning
 from robot_models.contact import PointContact
+from robot_models.hand import Finger
 from solvers.errors import SubproblemError
 
 Array = NDArray[np.float64]
@@ -125,6 +126,39 @@ def torque_polytope(
     B = np.asarray(J_palm, float).T @ np.asarray(R_object_palm, float).T @ contact.force_frame
     b = np.full(B.shape[0], max(weight, 0.0) * _positive(tau_max, "tau_max"))
     return B, b
+
+
+def nominal_sigma(finger: Finger) -> float:
+    """sigma_ref: the finger's largest singular value at its nominal configuration."""
+    return float(finger.conditioning(finger.nominal).singular_values[0])
+
+
+def fingertip_system(
+    contacts: Sequence[PointContact],
+    fingers: Sequence[Finger],
+    joints: Sequence[Array],
+    R_object_palm: Array,
+    f_max: float,
+    sigma_refs: Sequence[float],
+    kind: str = "ellipsoid",
+) -> ContactSystem:
+    """Contacts held by fingertips: each capability set from the finger's conditioning at
+    its joints (the weighted-PCA ellipsoid; with ``kind="torque"`` the torque polytope with
+    tau_max = f_max sigma_ref)."""
+    if kind not in CAPABILITY_KINDS:
+        raise SubproblemError(f"capability kind must be one of {CAPABILITY_KINDS}")
+    A, B, b = [], [], []
+    for c, f, q, ref in zip(contacts, fingers, joints, sigma_refs, strict=True):
+        cond = f.conditioning(q)
+        if kind == "ellipsoid":
+            A.append(ellipsoid_from_pcas(cond, R_object_palm, c, f_max, ref))
+        else:
+            Bi, bi = torque_polytope(f.jacobian(q), cond.weight, R_object_palm, c, f_max * ref)
+            B.append(Bi)
+            b.append(bi)
+    if kind == "torque":
+        return from_contacts(contacts, "torque", B=B, b=b)
+    return from_contacts(contacts, "ellipsoid", A=np.stack(A))
 
 
 def object_only_system(contacts: Sequence[PointContact], f_max: float = 1.0) -> ContactSystem:

@@ -20,10 +20,10 @@ from robot_models.transforms import inverse
 from robot_models.workspace import WorkspaceModel
 from solvers.contact_system import (
     ContactSystem,
-    ellipsoid_from_pcas,
+    fingertip_system,
     from_contacts,
+    nominal_sigma,
     normal_force_bound,
-    torque_polytope,
 )
 from solvers.ik import DifferentialIK, IKResult, finger_ik
 from solvers.state import GraspState
@@ -84,8 +84,7 @@ class GraspModel:
         """The finger's largest singular value at nominal: the capability ellipsoid's scale."""
         if finger not in self._sigma_ref:
             assert self.hand is not None
-            f = self.hand.finger(finger)
-            self._sigma_ref[finger] = float(f.conditioning(f.nominal).singular_values[0])
+            self._sigma_ref[finger] = nominal_sigma(self.hand.finger(finger))
         return self._sigma_ref[finger]
 
     def system(
@@ -96,21 +95,16 @@ class GraspModel:
             A = np.stack([normal_force_bound(self.settings.force_limit) for _ in contacts])
             return from_contacts(contacts, "ellipsoid", A=A)
         R_object_palm = state.surface.pose[:3, :3].T @ state.T_world_palm[:3, :3]
-        f_max = self.hand.spec.force_limit
-        caps, B, b = [], [], []
-        for site, c in zip(state.sites, contacts, strict=True):
-            f = self.hand.finger(site.finger)
-            q = state.joints[site.finger]
-            cond = f.conditioning(q)
-            ref = self.sigma_ref(site.finger)
-            caps.append(ellipsoid_from_pcas(cond, R_object_palm, c, f_max, ref))
-            if self.settings.capability == "torque":
-                Bi, bi = torque_polytope(f.jacobian(q), cond.weight, R_object_palm, c, f_max * ref)
-                B.append(Bi)
-                b.append(bi)
-        if self.settings.capability == "torque":
-            return from_contacts(contacts, "torque", B=B, b=b)
-        return from_contacts(contacts, "ellipsoid", A=np.stack(caps))
+        names = [s.finger for s in state.sites]
+        return fingertip_system(
+            contacts,
+            [self.hand.finger(n) for n in names],
+            [state.joints[n] for n in names],
+            R_object_palm,
+            self.hand.spec.force_limit,
+            [self.sigma_ref(n) for n in names],
+            self.settings.capability,
+        )
 
     def error(self, state: GraspState) -> TaskErrorResult:
         system = self.system(state)

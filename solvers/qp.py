@@ -93,14 +93,8 @@ class QuadraticProgram:
         return len(self._P_blocks) - 1
 
     def finalize(self) -> None:
-        self.A = SparseTemplate((self.m, self.n))
-        for r, c, sh in self._A_blocks:
-            self.A.block(r, c, sh)
-        self.A.finalize()
-        self.P = SparseTemplate((self.n, self.n), upper_triangular=True)
-        for r, c, sh in self._P_blocks:
-            self.P.block(r, c, sh)
-        self.P.finalize()
+        self.A = SparseTemplate.from_blocks((self.m, self.n), self._A_blocks)
+        self.P = SparseTemplate.from_blocks((self.n, self.n), self._P_blocks, True)
         self.conic.finalize()
         self.l = np.zeros(self.m)
         self.u = np.zeros(self.m)

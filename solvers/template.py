@@ -28,6 +28,20 @@ class SparseTemplate:
         self._perm: NDArray[np.int64] | None = None
         self._csc: sp.csc_matrix | None = None
 
+    @classmethod
+    def from_blocks(
+        cls,
+        shape: tuple[int, int],
+        blocks: list[tuple[int, int, tuple[int, int]]],
+        upper_triangular: bool = False,
+    ) -> SparseTemplate:
+        """A finalized template of the blocks (row, col, shape), in that order of ids."""
+        t = cls(shape, upper_triangular)
+        for r, c, sh in blocks:
+            t.block(r, c, sh)
+        t.finalize()
+        return t
+
     def block(self, row: int, col: int, shape: tuple[int, int]) -> int:
         """Declare a dense block at (row, col); returns its id."""
         if self._perm is not None:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,19 +12,11 @@ from robot_models.registry import load_hand
 from schemas.analysis import AnalysisRequest
 from schemas.plan import Plan, PlanRequest
 from service.convert import run_analysis, run_plan, surface_of
+from service.examples import EXAMPLE_PLANS, examples_dir
 from tests.test_cli import run
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-NAMES = [
-    "fig4_two_sites",
-    "fig5_index_isotropic",
-    "fig6_index_minus_y",
-    "fig7_four_fingers",
-    "fig7_three_fingers",
-    "fig7_thumb_index",
-    "allegro_sphere",
-    "allegro_cylinder",
-]
+EXAMPLES = examples_dir()
+NAMES = list(EXAMPLE_PLANS)
 _PLANS: dict[str, tuple[PlanRequest, Plan]] = {}
 
 
