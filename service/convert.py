@@ -9,16 +9,18 @@ from pathlib import Path
 import numpy as np
 
 from robot_models.contact import PointContact
-from robot_models.registry import load_hand
+from robot_models.registry import load_arm, load_hand
 from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
 from robot_models.transforms import matrix_to_quaternion, pose_matrix
 from robot_models.workspace import BuildParameters, load_or_build
 from schemas import analysis as wire
 from schemas import plan as wire_plan
+from schemas.commands import ArmCommandOut, Commands, FingerCommandOut, HandCommandOut
 from schemas.common import Pose, PoseOut
 from schemas.objects import BoxObject, CylinderObject, EllipsoidObject, ObjectModel, SphereObject
 from schemas.plan import PlanRequest
 from solvers.analysis import Analysis, TaskSpec, analyze_hand, analyze_points
+from solvers.commands import DEFAULT_MOUNT, arm_command, finger_command
 from solvers.conditioning_agent import Plan, PlanProblem, plan
 from solvers.grasp_model import PlanSettings
 from solvers.metrics import GraspMetrics
@@ -304,3 +306,55 @@ def plan_out(pid: str, req: PlanRequest, result: Plan) -> wire_plan.Plan:
             total_time_s=result.total_time_s,
         ),
     )
+
+
+# --- command packets ------------------------------------------------------------------------
+
+
+def _flat(M: np.ndarray) -> list[float]:
+    return [float(x) for x in np.asarray(M).reshape(-1)]
+
+
+def commands_out(
+    plan_doc: wire_plan.Plan, arm_name: str | None, approach_distance: float = 0.05
+) -> tuple[Commands, np.ndarray | None]:
+    """The packets of a stored plan, and the flange's approach pose (for VAL II)."""
+    if plan_doc.hand is None or plan_doc.hand_pose is None:
+        return Commands(plan_id=plan_doc.id, arm=None, hand=None), None
+    hand = load_hand(plan_doc.hand)
+    T = np.array(plan_doc.hand_pose.matrix).reshape(4, 4)
+    joints = {fo.name: fo.joints for fo in plan_doc.fingers}
+    fingers = []
+    for c in plan_doc.contacts:
+        assert c.finger is not None
+        f = hand.finger(c.finger)
+        q = np.array([joints[c.finger][j] for j in f.joint_names])
+        force = np.array([0.0 if x is None else x for x in c.force])
+        fc = finger_command(hand, c.finger, q, T, c.position, c.normal, force)
+        fingers.append(
+            FingerCommandOut(
+                name=fc.name,
+                contact=[float(x) for x in fc.contact],
+                phalange_orientation=_flat(fc.phalange_orientation),
+                stiffness=_flat(fc.stiffness),
+                force=[float(x) for x in fc.force],
+                x_cmd=[float(x) for x in fc.x_cmd],
+                joints=fc.joints,
+            )
+        )
+    hand_out = HandCommandOut(name=hand.name, fingers=fingers)
+    if arm_name is None:
+        return Commands(plan_id=plan_doc.id, arm=None, hand=hand_out), None
+    arm = load_arm(arm_name)
+    ac = arm_command(arm, T, approach_distance=approach_distance)
+    arm_out = ArmCommandOut(
+        name=arm.name,
+        hand_pose=matrix_to_pose(ac.T_base_palm),
+        approach_pose=matrix_to_pose(ac.T_base_approach),
+        flange_pose=matrix_to_pose(ac.T_base_flange),
+        joints=ac.joints,
+        approach_joints=ac.approach_joints,
+        reachable=ac.reachable,
+    )
+    approach_flange = ac.T_base_approach @ np.linalg.inv(DEFAULT_MOUNT)
+    return Commands(plan_id=plan_doc.id, arm=arm_out, hand=hand_out), approach_flange

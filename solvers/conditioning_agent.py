@@ -15,7 +15,8 @@ random numbers, so a request gives the same plan every time.
 
 Automatic initial state (when the request gives none): without a hand, n sites spread
 evenly around the object's equator (its xy plane). With a hand and no hand pose, the palm
-faces the object (palm x toward the object's centre), the object's z axis across the
+faces the object's -x side (palm x along the object's x, toward its centre; an arm whose
+base lies on that side, as in the examples, reaches it), the object's z axis across the
 fingers (palm y), and the object's centre sits beyond the fingers' mean nominal fingertip
 by ``initial_depth`` times (the object's extent + the fingertip radius + the virtual
 margin): at 1 (the default) the fingertips start just off its near side, at 0 the object's
@@ -115,13 +116,14 @@ def _auto_hand_pose(problem: PlanProblem, approach: float = 0.0) -> Array:
     assert hand is not None
     tips = np.array([hand.finger(f).fingertip(hand.finger(f).nominal) for f in problem.fingers])
     mean = tips.mean(axis=0)
-    far = surface.project(np.array([10 * surface.bounding_radius, 0.0, 0.0]))
-    extent = float(far.position[0])
+    near = surface.project(np.array([-10 * surface.bounding_radius, 0.0, 0.0]))
+    extent = -float(near.position[0])  # the object's reach along its -x axis
     r = max(hand.finger(f).tip_radius for f in problem.fingers)
     depth = problem.initial_depth * (extent + r + problem.settings.virtual_margin)
     c = mean + np.array([depth - approach, 0.0, 0.0])
     T_palm_obj = np.eye(4)
-    T_palm_obj[:3, :3] = np.column_stack([[-1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
+    # object x -> palm x (the palm faces the object's -x side), object z -> palm y.
+    T_palm_obj[:3, :3] = np.column_stack([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
     T_palm_obj[:3, 3] = c
     return np.asarray(surface.pose @ inverse(T_palm_obj))
 
