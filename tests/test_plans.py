@@ -109,14 +109,6 @@ def test_fig4_migration_complements_the_fixed_site(plans) -> None:
     assert abs(plan.contacts[1].surface.u) > np.pi / 2  # on the far side of the fixed site
 
 
-CYLINDER_CENTRE = np.array([0.5, 0.0, 0.3])
-
-
-def _axis_distance(step) -> float:
-    p = np.array(step.hand_pose.position)
-    return float(np.hypot(*(p - CYLINDER_CENTRE)[:2]))
-
-
 def test_fig5_hand_conditions_the_index_finger(plans) -> None:
     """Fig. 5: the object's state cannot be improved (no migration); the hand frame moves to
     where the index finger is better conditioned."""
@@ -129,7 +121,8 @@ def test_fig5_hand_conditions_the_index_finger(plans) -> None:
 
 def test_fig6_object_migrates_first_and_the_hand_complies(plans) -> None:
     """Fig. 6: with a preferred force along -y the site migrates to where the finger can push
-    in -y (the cylinder's +y side), the hand following it; the task phase comes after."""
+    in -y (the cylinder's +y side), the hand following it; once the object has converged
+    the task phase moves the hand frame back slightly from its most advanced position."""
     _, plan = plans("fig6_index_minus_y")
     agents = [t.agent for t in plan.trajectory]
     assert agents[1] == "object"
@@ -139,7 +132,11 @@ def test_fig6_object_migrates_first_and_the_hand_complies(plans) -> None:
     assert plan.trajectory[-1].task_error < 0.5 * plan.trajectory[0].task_error
     last_object = max(i for i, a in enumerate(agents) if a == "object")
     assert any(a == "hand" for a in agents[last_object + 1 :])
-    assert _axis_distance(plan.trajectory[-1]) < _axis_distance(plan.trajectory[0])
+    p0 = np.array(plan.trajectory[0].hand_pose.position)
+    advance = [float(np.linalg.norm(np.array(t.hand_pose.position) - p0)) for t in plan.trajectory]
+    most = int(np.argmax(advance))
+    assert most <= last_object + 1  # the farthest point is reached while complying
+    assert 1e-3 < advance[most] - advance[-1] < 0.02  # then a slight retreat
 
 
 @pytest.mark.parametrize(
