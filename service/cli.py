@@ -192,12 +192,32 @@ def _figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from service.app import create_app
+
+    print(
+        f"grasp-society: serving on http://{args.host}:{args.port} (OpenAPI at /docs)",
+        file=sys.stderr,
+    )
+    uvicorn.run(create_app(), host=args.host, port=args.port, log_level=args.log_level)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="grasp-society",
         description="Grasp planning after Grupen & Henderson's Manipulation Society.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("serve", help="run the REST service (FastAPI on uvicorn)")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8000)
+    p.add_argument(
+        "--log-level", default="info", choices=["critical", "error", "warning", "info", "debug"]
+    )
+    p.set_defaults(run=_serve)
     p = sub.add_parser("models", help="list the bundled and installed hands and arms")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument(

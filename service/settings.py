@@ -27,6 +27,13 @@ class Settings(BaseSettings):
     workspace_resolution: float = Field(
         default=0.00635, gt=0, le=0.05, description="workspace bin edge [m] (0.25 in)"
     )
+    workers: int = Field(default=2, ge=1, le=64, description="plan processes at once")
+    deadline_grace_s: float = Field(
+        default=5.0, ge=0, le=600, description="past a plan's deadline, the hard stop [s]"
+    )
+    max_body_bytes: int = Field(
+        default=1_000_000, ge=1_000, le=100_000_000, description="largest request body accepted"
+    )
     workspace_samples: int = Field(
         default=2**18, ge=2**8, le=2**22, description="joint-space samples per finger"
     )

@@ -1,0 +1,106 @@
+"""RFC 9457 problem details for every error the service returns; no stack traces, no bare 500s."""
+
+from __future__ import annotations
+
+import logging
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from robot_models.errors import RobotModelError, UnknownModelError
+from schemas.service import InvalidParam, Problem
+from solvers.errors import SolversError
+
+MEDIA = "application/problem+json"
+log = logging.getLogger(__name__)
+
+
+class ProblemError(Exception):
+    """Raise in a route to answer with a problem."""
+
+    def __init__(
+        self, status: int, title: str, detail: str | None = None, type_: str = "about:blank"
+    ) -> None:
+        super().__init__(detail or title)
+        self.status, self.title, self.detail, self.type = status, title, detail, type_
+
+
+def problem_response(
+    status: int,
+    title: str,
+    detail: str | None,
+    request: Request,
+    type_: str = "about:blank",
+    invalid: list[InvalidParam] | None = None,
+) -> JSONResponse:
+    body = Problem(
+        type=type_,
+        title=title,
+        status=status,
+        detail=detail,
+        instance=str(request.url.path),
+        invalid_params=invalid,
+    )
+    return JSONResponse(body.model_dump(exclude_none=True), status_code=status, media_type=MEDIA)
+
+
+def install(app: FastAPI) -> None:
+    @app.exception_handler(RequestValidationError)
+    async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
+        invalid = [
+            InvalidParam(
+                name=".".join(str(p) for p in e["loc"] if p != "body") or "body",
+                reason=str(e["msg"]),
+            )
+            for e in exc.errors()
+        ]
+        first = invalid[0] if invalid else None
+        detail = f"{first.name}: {first.reason}" if first else "invalid request"
+        return problem_response(
+            422, "Invalid request", detail, request, "/problems/invalid-request", invalid
+        )
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        return problem_response(exc.status_code, str(exc.detail), None, request)
+
+    @app.exception_handler(ProblemError)
+    async def _problem(request: Request, exc: ProblemError) -> JSONResponse:
+        return problem_response(exc.status, exc.title, exc.detail, request, exc.type)
+
+    @app.exception_handler(UnknownModelError)
+    async def _unknown(request: Request, exc: UnknownModelError) -> JSONResponse:
+        return problem_response(
+            422, f"Unknown {exc.kind}", str(exc), request, "/problems/unknown-model"
+        )
+
+    @app.exception_handler(RobotModelError)
+    async def _model(request: Request, exc: RobotModelError) -> JSONResponse:
+        return problem_response(
+            422, "Invalid model input", str(exc), request, "/problems/invalid-model-input"
+        )
+
+    @app.exception_handler(SolversError)
+    async def _solvers(request: Request, exc: SolversError) -> JSONResponse:
+        return problem_response(422, "Invalid task", str(exc), request, "/problems/invalid-task")
+
+    @app.exception_handler(Exception)
+    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+        log.exception("unexpected error on %s", request.url.path)
+        return problem_response(
+            500, "Internal error", "an unexpected error; it was logged", request
+        )
+
+
+PROBLEM_RESPONSES: dict[int | str, dict[str, object]] = {
+    code: {"model": Problem, "content": {MEDIA: {}}, "description": text}
+    for code, text in [
+        (404, "Not found"),
+        (409, "Conflict"),
+        (413, "Body too large"),
+        (422, "Invalid request"),
+        (500, "Internal error"),
+    ]
+}

@@ -1,0 +1,27 @@
+"""The planning worker: one process per plan, so a deadline or a cancel can stop it hard."""
+
+from __future__ import annotations
+
+import traceback
+from multiprocessing.connection import Connection
+from pathlib import Path
+
+
+def plan_worker(
+    conn: Connection, request_json: str, cache_dir: str, samples: int, resolution: float
+) -> None:
+    """Run one plan; send ("ok", plan JSON) or ("error", one-line reason) and exit."""
+    try:
+        from robot_models.workspace import BuildParameters
+        from schemas.plan import PlanRequest
+        from service.convert import run_plan
+
+        req = PlanRequest.model_validate_json(request_json)
+        params = BuildParameters(resolution=resolution, samples=samples)
+        plan = run_plan(req, Path(cache_dir), params)
+        conn.send(("ok", plan.model_dump_json()))
+    except Exception as exc:  # reported to the job, never raised in the server
+        last = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        conn.send(("error", last))
+    finally:
+        conn.close()

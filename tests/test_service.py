@@ -1,0 +1,214 @@
+"""The REST service against a real uvicorn server on loopback."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+import httpx
+import numpy as np
+import pytest
+
+from robot_models.registry import load_arm, load_hand
+from service.examples import examples_dir
+from solvers.commands import DEFAULT_MOUNT
+from tests.server import Server
+
+EX = examples_dir()
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory, workspace_cache):
+    cache, params = workspace_cache
+    db = tmp_path_factory.mktemp("db") / "plans.sqlite3"
+    s = Server(db, cache, params.samples).start()
+    yield s
+    s.stop()
+
+
+def body(name: str) -> dict:
+    return json.loads((EX / f"{name}.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def fig5(server):
+    r = httpx.post(server.url + "/v1/plans", json=body("fig5_index_isotropic"), timeout=120)
+    assert r.status_code == 201, r.text
+    return r
+
+
+def test_health_models_solvers(server) -> None:
+    assert httpx.get(server.url + "/healthz").json()["status"] == "ok"
+    hands = {h["name"]: h for h in httpx.get(server.url + "/v1/models/hands").json()}
+    assert [f["name"] for f in hands["utah_mit"]["fingers"]] == ["thumb", "index", "middle", "ring"]
+    assert httpx.get(server.url + "/v1/models/hands/allegro").json()["palm_frame"] == "palm_link"
+    arms = {a["name"] for a in httpx.get(server.url + "/v1/models/arms").json()}
+    assert {"puma560", "panda", "ur5"} <= arms
+    solvers = {s["name"]: s for s in httpx.get(server.url + "/v1/solvers").json()}
+    assert solvers["clarabel"]["paths"] == ["direct", "cvxpy"]
+
+
+def test_plan_then_fetch(server, fig5) -> None:
+    loc = fig5.headers["location"]
+    plan = fig5.json()
+    assert plan["status"] == "converged" and loc == f"/v1/plans/{plan['id']}"
+    again = httpx.get(server.url + loc)
+    assert again.status_code == 200 and again.json() == plan
+
+
+def test_command_packet_invariants(server, fig5) -> None:
+    """K (x_cmd - contact) = force; the hand frame and each finger's FK reach the contact
+    (offset by radius + margin along the normal); the arm's FK at its joints, composed with
+    the mount, is the hand frame."""
+    plan = fig5.json()
+    r = httpx.get(server.url + fig5.headers["location"] + "/commands", params={"arm": "ur5"})
+    assert r.status_code == 200, r.text
+    cmd = r.json()
+    hand = load_hand("utah_mit")
+    T = np.array(plan["hand_pose"]["matrix"]).reshape(4, 4)
+    for fc, c in zip(cmd["hand"]["fingers"], plan["contacts"], strict=True):
+        K = np.array(fc["stiffness"]).reshape(3, 3)
+        np.testing.assert_allclose(
+            K @ (np.subtract(fc["x_cmd"], fc["contact"])), fc["force"], atol=1e-9
+        )
+        f = hand.finger(fc["name"])
+        q = np.array([fc["joints"][j] for j in f.joint_names])
+        n_palm = T[:3, :3].T @ np.array(c["normal"])
+        expected = np.array(fc["contact"]) + (f.tip_radius + 0.003) * n_palm
+        assert np.linalg.norm(f.fingertip(q) - expected) < 1e-3
+        np.testing.assert_allclose(T[:3, :3] @ fc["contact"] + T[:3, 3], c["position"], atol=1e-9)
+    arm = load_arm("ur5")
+    a = cmd["arm"]
+    assert a["reachable"]
+    q = np.array([a["joints"][j] for j in arm.joint_names])
+    np.testing.assert_allclose(
+        arm.flange_pose(q) @ DEFAULT_MOUNT,
+        np.array(a["hand_pose"]["matrix"]).reshape(4, 4),
+        atol=1e-6,
+    )
+
+
+def test_val2_program(server, fig5) -> None:
+    r = httpx.get(server.url + fig5.headers["location"] + "/commands", params={"format": "val2"})
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/plain")
+    text = r.text
+    assert text.startswith(".PROGRAM") and "SET grasp = TRANS(" in text and "MOVES grasp" in text
+
+
+def test_figure_is_a_png(server, fig5) -> None:
+    r = httpx.get(server.url + fig5.headers["location"] + "/figure.png", timeout=60)
+    assert r.status_code == 200 and r.headers["content-type"] == "image/png"
+    assert r.content[:8] == b"\x89PNG\r\n\x1a\n" and len(r.content) > 10_000
+
+
+def test_analysis(server) -> None:
+    r = httpx.post(
+        server.url + "/v1/analyses",
+        json=json.loads((EX / "analysis_three_points.json").read_text()),
+        timeout=60,
+    )
+    assert r.status_code == 200, r.text
+    assert r.json()["metrics"]["wrench_rank"] == 6
+
+
+def test_async_job_is_polled_to_the_plan(server) -> None:
+    r = httpx.post(
+        server.url + "/v1/plans", json=body("fig7_thumb_index"), headers={"Prefer": "respond-async"}
+    )
+    assert r.status_code == 202 and r.json()["state"] in ("queued", "running", "done")
+    loc = r.headers["location"]
+    for _ in range(600):
+        g = httpx.get(server.url + loc)
+        if g.status_code == 200:
+            break
+        assert g.status_code == 202 and g.json()["state"] in ("queued", "running")
+        time.sleep(0.1)
+    assert g.status_code == 200 and g.json()["status"] == "converged"
+
+
+def test_cancel_stops_a_running_job(server) -> None:
+    doc = body("allegro_cylinder")
+    doc["options"]["max_iterations"] = 5000  # a long plan (its id differs from the example's)
+    doc["options"]["deadline_s"] = 300
+    r = httpx.post(server.url + "/v1/plans", json=doc, headers={"Prefer": "respond-async"})
+    loc = r.headers["location"]
+    time.sleep(0.5)
+    d = httpx.delete(server.url + loc)
+    assert d.status_code == 200 and d.json()["state"] == "cancelled"
+    g = httpx.get(server.url + loc)
+    assert g.status_code == 410
+    assert g.headers["content-type"].startswith("application/problem+json")
+
+
+def test_problems(server) -> None:
+    r = httpx.get(server.url + "/v1/plans/nope")
+    assert r.status_code == 404 and r.headers["content-type"] == "application/problem+json"
+    assert r.json()["status"] == 404
+    bad = body("fig5_index_isotropic")
+    bad["friction"] = -1
+    r = httpx.post(server.url + "/v1/plans", json=bad)
+    assert r.status_code == 422 and r.json()["invalid_params"][0]["name"] == "friction"
+    bad = body("fig5_index_isotropic")
+    bad["fingers"] = ["pinky"]
+    r = httpx.post(server.url + "/v1/plans", json=bad)
+    assert r.status_code == 422 and "pinky" in r.json()["detail"]
+    r = httpx.get(server.url + "/v1/plans/nope/commands", params={"format": "pdf"})
+    assert r.status_code == 422
+    r = httpx.post(
+        server.url + "/v1/plans",
+        content=b"{" + b" " * 2_000_000 + b"}",
+        headers={"content-type": "application/json"},
+    )
+    assert r.status_code == 413
+
+
+def test_restart_keeps_the_plan(server, fig5, tmp_path) -> None:
+    """Stop the server, start a new one on the same database: the plan is still there."""
+    loc = fig5.headers["location"]
+    server.stop()
+    server.start()
+    r = httpx.get(server.url + loc)
+    assert r.status_code == 200 and r.json() == fig5.json()
+
+
+def test_generated_client_plans_and_reads_commands(server, tmp_path) -> None:
+    """openapi-python-client generates a client from the served schema; its methods plan a
+    grasp and read its command packets."""
+    out = tmp_path / "client"
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "openapi_python_client",
+            "generate",
+            "--url",
+            server.url + "/openapi.json",
+            "--output-path",
+            str(out),
+            "--meta",
+            "none",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stdout + res.stderr
+    script = f"""
+import json, sys
+sys.path.insert(0, {str(out.parent)!r})
+from client.client import Client
+from client.api.plans import create_plan, get_plan_commands
+from client.models import PlanRequest
+c = Client(base_url={server.url!r}, timeout=120)
+req = PlanRequest.from_dict(json.load(open({str(EX / "fig4_two_sites.json")!r})))
+plan = create_plan.sync(client=c, body=req)
+cmds = get_plan_commands.sync_detailed(plan.id, client=c)
+print(plan.status, plan.metrics.wrench_rank, cmds.status_code)
+"""
+    res = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["converged", "5", "200"]
