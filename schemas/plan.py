@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from schemas.analysis import ConditioningOut, ContactOut, FingerOut, Metrics, SolverFigures, Task
 from schemas.common import (
@@ -58,6 +58,30 @@ class PlanOptions(WireModel):
 
 
 class PlanRequest(WireModel):
+    """What to grasp, with which hand and fingers, for which task (the paper's Fig. 7 as
+    the example)."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [
+                {
+                    "hand": "utah_mit",
+                    "arm": "puma560",
+                    "object": {
+                        "type": "cylinder",
+                        "radius": 0.0508,
+                        "height": 0.2,
+                        "pose": {"position": [0.5, 0.0, 0.3], "quaternion": [0, 0, 0, 1]},
+                    },
+                    "fingers": ["thumb", "index", "middle", "ring"],
+                    "task": {"stability": [1, 1, 1, 1, 1, 1], "anticipated": [0, 0, 0, 0, 0, 0]},
+                    "friction": 0.5,
+                }
+            ]
+        },
+    )
+
     hand: Name | None = "utah_mit"
     arm: Name | None = None
     object: ObjectModel = Field(default_factory=CylinderObject)

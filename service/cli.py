@@ -137,6 +137,14 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress_line(frac: float, msg: str) -> None:
+    """A one-line progress display on stderr (workspace builds)."""
+    end = "\n" if frac >= 1.0 else ""
+    print(
+        f"\r  workspace model: {100 * frac:3.0f}% {msg:<45}", end=end, file=sys.stderr, flush=True
+    )
+
+
 def _plan(args: argparse.Namespace) -> int:
     from schemas.plan import PlanRequest
     from service.convert import run_plan
@@ -146,7 +154,7 @@ def _plan(args: argparse.Namespace) -> int:
     params = BuildParameters(
         resolution=settings.workspace_resolution, samples=settings.workspace_samples
     )
-    text = run_plan(request, settings.cache_dir, params).model_dump_json(indent=2)
+    text = run_plan(request, settings.cache_dir, params, _progress_line).model_dump_json(indent=2)
     if args.out:
         out = Path(args.out)
         tmp = out.with_name(out.name + ".tmp")
@@ -179,7 +187,7 @@ def _figures(args: argparse.Namespace) -> int:
             raise UsageError(f"no example {name!r}; examples: {', '.join(EXAMPLE_PLANS)}")
         print(f"[{k}/{len(names)}] {name}: planning", file=sys.stderr, flush=True)
         req = PlanRequest.model_validate_json(path.read_text(encoding="utf-8"))
-        plan = run_plan(req, settings.cache_dir, params)
+        plan = run_plan(req, settings.cache_dir, params, _progress_line)
         png = render(req, plan, name)
         target = out / f"{name}.png"
         tmp = target.with_name(target.name + ".tmp")

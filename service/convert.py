@@ -12,7 +12,7 @@ from robot_models.contact import PointContact
 from robot_models.registry import load_arm, load_hand
 from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
 from robot_models.transforms import matrix_to_quaternion, pose_matrix
-from robot_models.workspace import BuildParameters, load_or_build
+from robot_models.workspace import BuildParameters, Progress, load_or_build
 from schemas import analysis as wire
 from schemas import plan as wire_plan
 from schemas.commands import ArmCommandOut, Commands, FingerCommandOut, HandCommandOut
@@ -163,7 +163,10 @@ def plan_id(req: PlanRequest) -> str:
 
 
 def plan_problem(
-    req: PlanRequest, cache_dir: Path | None, params: BuildParameters | None = None
+    req: PlanRequest,
+    cache_dir: Path | None,
+    params: BuildParameters | None = None,
+    progress: Progress | None = None,
 ) -> PlanProblem:
     surface = surface_of(req.object)
     hand = load_hand(req.hand) if req.hand is not None else None
@@ -171,7 +174,7 @@ def plan_problem(
     if hand is not None:
         for f in req.fingers:
             hand.finger(f)
-        workspaces = {f: load_or_build(hand, f, cache_dir, params) for f in req.fingers}
+        workspaces = {f: load_or_build(hand, f, cache_dir, params, progress) for f in req.fingers}
     o = req.options
     torque_scale = req.task.torque_scale or surface.bounding_radius
     force_limit = o.force_limit or (hand.spec.force_limit if hand is not None else 1.0)
@@ -215,10 +218,14 @@ def plan_problem(
 
 
 def run_plan(
-    req: PlanRequest, cache_dir: Path | None, params: BuildParameters | None = None
+    req: PlanRequest,
+    cache_dir: Path | None,
+    params: BuildParameters | None = None,
+    progress: Progress | None = None,
 ) -> wire_plan.Plan:
-    """The public entry point: a plan request in, the plan out (wire types)."""
-    result = plan(plan_problem(req, cache_dir, params))
+    """The public entry point: a plan request in, the plan out (wire types). ``progress``
+    hears of workspace-model builds (the first plan of a hand builds them)."""
+    result = plan(plan_problem(req, cache_dir, params, progress))
     return plan_out(plan_id(req), req, result)
 
 
