@@ -8,6 +8,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 from fastapi.routing import APIRoute
 
+from robot_models.registry import arm_entries, hand_entries, load_arm, load_hand
 from service import problems
 from service.jobs import JobRunner
 from service.limits import BodyLimit
@@ -27,6 +28,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         store = Store(settings.database)
         store.recover()
+        # The models every route may touch, loaded once (the registry caches them).
+        for name, entry in hand_entries().items():
+            if entry.available:
+                load_hand(name)
+        for name, entry in arm_entries().items():
+            if entry.available:
+                load_arm(name)
         app.state.settings = settings
         app.state.store = store
         app.state.runner = JobRunner(store, settings)
