@@ -178,12 +178,12 @@ def _cvx_ik_step(J, e, q, lower, upper):
         )
         _IK_CVX.update(prob=prob, Jp=Jp, ep=ep, lo=lo, hi=hi)
     P = _IK_CVX
-    P["Jp"].value, P["ep"].value = J, e  # type: ignore[attr-defined]
-    P["lo"].value = np.maximum(lower - q, -0.2)  # type: ignore[attr-defined]
-    P["hi"].value = np.minimum(upper - q, 0.2)  # type: ignore[attr-defined]
+    P["Jp"].value, P["ep"].value = J, e
+    P["lo"].value = np.maximum(lower - q, -0.2)
+    P["hi"].value = np.minimum(upper - q, 0.2)
 
     opts = SolverOptions(solver="osqp", backend="cvxpy", tolerance=1e-6)
-    return SimpleNamespace(info=solve_cvxpy(P["prob"], opts))  # type: ignore[arg-type]
+    return SimpleNamespace(info=solve_cvxpy(P["prob"], opts))
 
 
 def main() -> None:

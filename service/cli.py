@@ -213,6 +213,24 @@ def _serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare_solvers(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    path = examples_dir().parent / "benchmarks" / "compare_solvers.py"
+    spec = importlib.util.spec_from_file_location("compare_solvers", path)
+    if spec is None or spec.loader is None:
+        raise UsageError(f"cannot load {path}")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    print(
+        f"comparing solvers ({'quick' if args.quick else 'full'} run) into {args.out}",
+        file=sys.stderr,
+        flush=True,
+    )
+    print(module.run(Path(args.out), args.quick).read_text())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="grasp-society",
@@ -243,6 +261,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="docs/figures", help="folder for the PNGs (docs/figures)")
     p.add_argument("--only", nargs="+", metavar="EXAMPLE", help="just these examples")
     p.set_defaults(run=_figures)
+    p = sub.add_parser(
+        "compare-solvers", help="time every installed solver on the planner's subproblems"
+    )
+    p.add_argument("--out", default="out/solvers", help="folder for results.md/.json, plots")
+    p.add_argument("--quick", action="store_true", help="a small run, under a minute")
+    p.set_defaults(run=_compare_solvers)
     p = sub.add_parser("analyze", help="evaluate a given grasp (JSON request) and print JSON")
     p.add_argument("request", help="analysis request file (see examples/analysis_*.json)")
     p.set_defaults(run=_analyze)

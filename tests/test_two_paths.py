@@ -91,7 +91,9 @@ def test_cvxpy_problems_are_dpp() -> None:
             assert GraspForceOptimization(s.shape_key, obj, CVX).build_cvxpy().is_dpp()
 
 
-SOCP_SOLVERS = [s for s in installed() if s in ("clarabel", "scs", "ecos", "mosek", "cvxopt")]
+SOCP_SOLVERS = [
+    s for s in installed() if s in ("clarabel", "scs", "ecos", "ecos_bb", "mosek", "cvxopt")
+]
 
 
 @pytest.mark.parametrize("solver", installed())
