@@ -32,6 +32,26 @@ EXAMPLES = examples_dir()
 NAMES = list(EXAMPLE_PLANS)
 
 
+def unit_solve_ms(repeat: int = 300) -> float:
+    """The machine-independent unit: one bare 4-contact Clarabel SOCP solve (the capability
+    problem, solver call only), median, measured in this run."""
+    from robot_models.contact import PointContact
+    from robot_models.surfaces import Cylinder
+    from solvers.capability import WrenchCapability
+    from solvers.contact_system import object_only_system
+
+    cyl = Cylinder()
+    cs = [
+        PointContact(cyl.project([np.cos(a), np.sin(a), 0.05 * np.sin(3 * a)]), 0.5, 0.0508)
+        for a in np.radians([0, 100, 200, 290])
+    ]
+    s = object_only_system(cs)
+    cap = WrenchCapability(s.shape_key)
+    d = np.array([0.3, -0.2, 1.0, 0.1, 0.0, -0.2])
+    cap.solve(s, d)
+    return 1e3 * float(np.median([cap.solve(s, d).info.solve_time_s for _ in range(repeat)]))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=5)
@@ -63,16 +83,19 @@ def main() -> None:
                 "force_closure": r.metrics.force_closure,
             }
         )
+    unit = unit_solve_ms()
+    print(f"unit: one bare 4-contact Clarabel SOCP solve = {1e3 * unit:.0f} us (this run)\n")
     print(
-        "| example | wall [ms] | solves | in solvers [ms] | share in solvers | iterations | "
-        "status | task error | rank | closure |"
+        "| example | wall [ms] | in units | solves | in solvers [ms] | share in solvers | "
+        "iterations | status | task error | rank | closure |"
     )
-    print("|---|---:|---:|---:|---:|---:|---|---:|---:|:---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---|---:|---:|:---:|")
     for x in rows:
         print(
-            f"| {x['example']} | {x['wall_ms']:.0f} | {x['solves']} | {x['solver_ms']:.0f} | "
-            f"{100 * x['solver_share']:.0f} % | {x['iterations']} | {x['status']} | "
-            f"{x['task_error']:.3g} | {x['rank']} | {'yes' if x['force_closure'] else 'no'} |"
+            f"| {x['example']} | {x['wall_ms']:.0f} | {x['wall_ms'] / unit:.0f} | "
+            f"{x['solves']} | {x['solver_ms']:.0f} | {100 * x['solver_share']:.0f} % | "
+            f"{x['iterations']} | {x['status']} | {x['task_error']:.3g} | {x['rank']} | "
+            f"{'yes' if x['force_closure'] else 'no'} |"
         )
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))
