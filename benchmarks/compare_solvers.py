@@ -43,6 +43,7 @@ L = 0.0508
 SOCP_CVXPY = ("clarabel", "scs", "ecos")
 QP_CVXPY = ("osqp", "clarabel", "scs", "ecos", "piqp", "proxqp", "daqp", "highs")
 REF = SolverOptions(tolerance=1e-10, max_iterations=400)
+LIMIT = 2.0  # [s] per solve: a solver that hangs (HiGHS on some tiny QPs) is cut off
 
 
 def random_grasp(rng: np.random.Generator, n: int) -> tuple[ContactSystem, list[PointContact]]:
@@ -408,7 +409,10 @@ def run(out: Path, quick: bool = False) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     have = set(installed())
     socp = [("clarabel (direct)", SolverOptions())] + [
-        (f"{s} (cvxpy)", SolverOptions(solver=s, backend="cvxpy", tolerance=1e-8))
+        (
+            f"{s} (cvxpy)",
+            SolverOptions(solver=s, backend="cvxpy", tolerance=1e-8, time_limit_s=LIMIT),
+        )
         for s in SOCP_CVXPY
         if s in have
     ]
@@ -416,14 +420,17 @@ def run(out: Path, quick: bool = False) -> Path:
         ("osqp (direct)", SolverOptions(solver="osqp", tolerance=1e-6)),
         ("clarabel (direct)", SolverOptions()),
     ] + [
-        (f"{s} (cvxpy)", SolverOptions(solver=s, backend="cvxpy", tolerance=1e-6))
+        (
+            f"{s} (cvxpy)",
+            SolverOptions(solver=s, backend="cvxpy", tolerance=1e-6, time_limit_s=LIMIT),
+        )
         for s in QP_CVXPY
         if s in have
     ]
     rng = np.random.default_rng(0)
     col = Collector()
     sizes = [1, 4] if quick else [1, 2, 4, 8, 16]
-    per_size = 2 if quick else 4
+    per_size = 2
     tasks = task_set(np.full(6, 0.8), np.array([0, 0, 0.3, 0, 0, 0]))
     for n in sizes:
         for _ in range(per_size):
@@ -437,7 +444,7 @@ def run(out: Path, quick: bool = False) -> Path:
         socp_rows(col, system.n, system, tks, rng, socp)
     rows = col.table()
     plans = whole_plans(
-        ["fig4_two_sites"] if quick else ["fig5_index_isotropic", "fig7_four_fingers"],
+        ["fig4_two_sites"] if quick else ["fig4_two_sites", "fig5_index_isotropic"],
         [s for s in ("clarabel", *SOCP_CVXPY[1:]) if s in have],
     )
     files = plots(rows, out)

@@ -43,7 +43,9 @@ class PlanSettings:
     virtual_margin: float = 0.003  # [m] the virtual object's extra radius
     error_model: str = "socp"
     options: SolverOptions = field(default_factory=SolverOptions)
-    qp_options: SolverOptions = field(default_factory=lambda: SolverOptions(solver="osqp"))
+    # QPs through Clarabel too: OSQP is faster on the migration QP but was inaccurate on the
+    # hand-step QP's coupled equality rows (docs/solvers.md).
+    qp_options: SolverOptions = field(default_factory=SolverOptions)
 
 
 @dataclass

@@ -39,11 +39,12 @@ def _check(req: PlanRequest) -> None:
         load_arm(req.arm)
 
 
-def _done(row: JobRow) -> JSONResponse:
-    assert row.plan is not None
-    return JSONResponse(
-        Plan.model_validate_json(row.plan).model_dump(mode="json"),
+def _done(row: JobRow) -> Response:
+    assert row.plan is not None  # stored as validated Plan JSON: served as it is
+    return Response(
+        row.plan,
         status_code=201,
+        media_type="application/json",
         headers={"Location": _location(row.id)},
     )
 
@@ -114,7 +115,7 @@ async def get_plan(plan_id: str, store: StoreDep) -> Response:
         raise ProblemError(404, "No such plan", f"no plan {plan_id!r}")
     if row.state == "done":
         assert row.plan is not None
-        return JSONResponse(Plan.model_validate_json(row.plan).model_dump(mode="json"))
+        return Response(row.plan, media_type="application/json")
     if row.state in ("queued", "running"):
         return JSONResponse(
             _job(row).model_dump(), status_code=202, headers={"Location": _location(plan_id)}
