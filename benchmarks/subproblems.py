@@ -153,7 +153,7 @@ def bench_size(n: int, repeat: int, rng: np.random.Generator) -> list[dict]:
         ik_f = DifferentialIK(4, 3, fast_qp)
         add(
             "finger_ik_qp_step",
-            lambda: ik_f.step(J, e, q, f.lower, f.upper, 0.2, 1e-8),
+            lambda: ik_f.step(J, e, q, f.lower, f.upper, 0.2, 1e-8, closed_form=False),
             lambda: _cvx_ik_step(J, e, q, f.lower, f.upper),
         )
     return rows
