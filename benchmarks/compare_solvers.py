@@ -24,17 +24,16 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from instances import random_grasp, random_reach
 
 from robot_models.contact import PointContact
-from robot_models.surfaces import Cylinder, Sphere
 from solvers.capability import WrenchCapability
-from solvers.contact_system import ContactSystem, from_contacts
+from solvers.contact_system import ContactSystem
 from solvers.cvx import installed
 from solvers.grasp_forces import GraspForceOptimization
 from solvers.hand_step import HandStep
 from solvers.ik import DifferentialIK
 from solvers.migration import ObjectMigration, residual_jacobians
-from solvers.reach import FingerReach
 from solvers.status import SolverOptions
 from solvers.task import TaskSet, task_set
 from solvers.task_error import TaskError
@@ -44,19 +43,6 @@ SOCP_CVXPY = ("clarabel", "scs", "ecos")
 QP_CVXPY = ("osqp", "clarabel", "scs", "ecos", "piqp", "proxqp", "daqp", "highs")
 REF = SolverOptions(tolerance=1e-10, max_iterations=400)
 LIMIT = 2.0  # [s] per solve: a solver that hangs (HiGHS on some tiny QPs) is cut off
-
-
-def random_grasp(rng: np.random.Generator, n: int) -> tuple[ContactSystem, list[PointContact]]:
-    shape = Sphere(0.04) if rng.uniform() < 0.5 else Cylinder()
-    contacts = [
-        PointContact(shape.project(rng.normal(size=3)), float(rng.uniform(0.3, 1.0)), L)
-        for _ in range(n)
-    ]
-    A = []
-    for _ in range(n):
-        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-        A.append(np.diag(1.0 / rng.uniform(0.5, 2.0, 3)) @ Q.T)
-    return from_contacts(contacts, "ellipsoid", A=np.array(A)), contacts
 
 
 def plan_states(names: list[str]) -> list[tuple[str, ContactSystem, list[PointContact], TaskSet]]:
@@ -263,26 +249,8 @@ def qp_rows(
     D = residual_jacobians(
         r0, np.stack([c.derivative_wrench_matrices() for c in contacts]), list(range(n))
     )
-    reach2 = [
-        FingerReach(
-            rng.normal(size=(3, 4)) * 0.05,
-            np.zeros(4),
-            -0.1 * np.ones(4),
-            0.1 * np.ones(4),
-            rng.normal(size=(3, 2)),
-        )
-        for _ in range(n)
-    ]
-    reach6 = [
-        FingerReach(
-            rng.normal(size=(3, 4)) * 0.05,
-            np.zeros(4),
-            -0.1 * np.ones(4),
-            0.1 * np.ones(4),
-            rng.normal(size=(3, 6)),
-        )
-        for _ in range(n)
-    ]
+    reach2 = random_reach(rng, n, 2)
+    reach6 = random_reach(rng, n, 6)
     A = rng.normal(size=(6, 6))
     H, g = A.T @ A + 0.1 * np.eye(6), rng.normal(size=6)
     J, e, q = rng.normal(size=(3, 4)) * 0.05, rng.normal(size=3) * 1e-3, np.zeros(4)

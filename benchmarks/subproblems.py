@@ -19,33 +19,17 @@ from collections.abc import Callable
 from types import SimpleNamespace
 
 import numpy as np
+from instances import random_grasp, random_reach
 
-from robot_models.contact import PointContact
-from robot_models.surfaces import Cylinder, Sphere
 from solvers.capability import WrenchCapability
-from solvers.contact_system import ContactSystem, from_contacts
 from solvers.grasp_forces import GraspForceOptimization
 from solvers.hand_step import HandStep
 from solvers.migration import ObjectMigration, residual_jacobians
-from solvers.reach import FingerReach
 from solvers.status import SolverOptions
 from solvers.task import task_set
 from solvers.task_error import TaskError
 
 L = 0.0508
-
-
-def random_system(rng: np.random.Generator, n: int) -> tuple[ContactSystem, list]:
-    shape = Sphere(0.04) if rng.uniform() < 0.5 else Cylinder()
-    contacts = [
-        PointContact(shape.project(rng.normal(size=3)), float(rng.uniform(0.3, 1.0)), L)
-        for _ in range(n)
-    ]
-    A = []
-    for _ in range(n):
-        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-        A.append(np.diag(1.0 / rng.uniform(0.5, 2.0, 3)) @ Q.T)
-    return from_contacts(contacts, "ellipsoid", A=np.array(A)), contacts
 
 
 def measure(call: Callable[[], object], bare: Callable[[object], float], repeat: int):
@@ -60,7 +44,7 @@ def measure(call: Callable[[], object], bare: Callable[[object], float], repeat:
 
 
 def bench_size(n: int, repeat: int, rng: np.random.Generator) -> list[dict]:
-    systems = [random_system(rng, n) for _ in range(8)]
+    systems = [random_grasp(rng, n) for _ in range(8)]
     T = task_set(np.full(6, 0.8), rng.normal(size=6) * 0.2)
     d = rng.normal(size=6)
     fast_socp = SolverOptions()
@@ -109,32 +93,14 @@ def bench_size(n: int, repeat: int, rng: np.random.Generator) -> list[dict]:
     D = residual_jacobians(
         r0, np.stack([c.derivative_wrench_matrices() for c in c0]), list(range(n))
     )
-    reach2 = [
-        FingerReach(
-            rng.normal(size=(3, 4)) * 0.05,
-            np.zeros(4),
-            -0.1 * np.ones(4),
-            0.1 * np.ones(4),
-            rng.normal(size=(3, 2)),
-        )
-        for _ in range(n)
-    ]
+    reach2 = random_reach(rng, n, 2)
     m_f, m_c = ObjectMigration([4] * n, fast_qp), ObjectMigration([4] * n, cvx_qp)
     add(
         "migration_qp",
         lambda: m_f.solve(r0.residuals, D, reach2, 0.003),
         lambda: m_c.solve(r0.residuals, D, reach2, 0.003),
     )
-    reach6 = [
-        FingerReach(
-            rng.normal(size=(3, 4)) * 0.05,
-            np.zeros(4),
-            -0.1 * np.ones(4),
-            0.1 * np.ones(4),
-            rng.normal(size=(3, 6)),
-        )
-        for _ in range(n)
-    ]
+    reach6 = random_reach(rng, n, 6)
     A = rng.normal(size=(6, 6))
     H, g = A.T @ A + 0.1 * np.eye(6), rng.normal(size=6)
     h_f, h_c = HandStep([4] * n, fast_qp), HandStep([4] * n, cvx_qp)

@@ -216,7 +216,10 @@ def _serve(args: argparse.Namespace) -> int:
 def _compare_solvers(args: argparse.Namespace) -> int:
     import importlib.util
 
-    path = examples_dir().parent / "benchmarks" / "compare_solvers.py"
+    bench = examples_dir().parent / "benchmarks"
+    if str(bench) not in sys.path:
+        sys.path.insert(0, str(bench))  # the script's sibling modules (instances.py)
+    path = bench / "compare_solvers.py"
     spec = importlib.util.spec_from_file_location("compare_solvers", path)
     if spec is None or spec.loader is None:
         raise UsageError(f"cannot load {path}")
