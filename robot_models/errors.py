@@ -11,6 +11,10 @@ class MalformedURDFError(RobotModelError):
     """The URDF text could not be parsed into a kinematic model."""
 
 
+class UnsafeURDFError(MalformedURDFError):
+    """The URDF was refused before parsing: a DTD, entities, a path outside, or its size."""
+
+
 class SpecError(RobotModelError):
     """A hand or arm spec is malformed or does not match its URDF."""
 

@@ -161,3 +161,60 @@ def test_loading_from_files_equals_loading_by_name(tmp_path) -> None:
     np.testing.assert_allclose(
         h.finger("ring").fingertip(q), load_hand("utah_mit").finger("ring").fingertip(q)
     )
+
+
+XXE = """<?xml version="1.0"?>
+<!DOCTYPE robot [<!ENTITY secret SYSTEM "file:///etc/passwd">]>
+<robot name="x"><link name="a&secret;"/></robot>"""
+LAUGHS = """<?xml version="1.0"?>
+<!DOCTYPE lolz [<!ENTITY lol "lol"><!ENTITY lol2 "&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;">
+<!ENTITY lol3 "&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;">]>
+<robot name="x"><link name="&lol3;"/></robot>"""
+DTD_ONLY = """<?xml version="1.0"?><!DOCTYPE robot SYSTEM "http://example.invalid/x.dtd">
+<robot name="x"><link name="a"/></robot>"""
+
+
+@pytest.mark.parametrize("text", [XXE, LAUGHS, DTD_ONLY])
+def test_hostile_xml_is_refused_before_pinocchio(text: str) -> None:
+    """External entities, entity expansion and DTDs are refused (typed), reading nothing."""
+    from robot_models.errors import UnsafeURDFError
+    from robot_models.urdf import load_model
+
+    with pytest.raises(UnsafeURDFError):
+        load_model(text)
+
+
+def test_oversized_urdf_is_refused() -> None:
+    from robot_models.errors import UnsafeURDFError
+    from robot_models.urdf import screen_urdf
+
+    with pytest.raises(UnsafeURDFError, match="exceeds"):
+        screen_urdf("<robot>" + " " * 2000 + "</robot>", max_bytes=1000)
+
+
+@pytest.mark.parametrize(
+    "name,ok",
+    [
+        ("meshes/finger.stl", True),
+        ("/etc/passwd", False),
+        ("../../secret.stl", False),
+        ("a/../../b.stl", False),
+        ("package://x/y.stl", False),
+        ("file:///tmp/x.stl", False),
+        ("C:/x.stl", False),
+        ("", False),
+    ],
+)
+def test_mesh_references_stay_inside_the_upload(name: str, ok: bool) -> None:
+    from robot_models.errors import UnsafeURDFError
+    from robot_models.urdf import check_mesh_references, screen_urdf
+
+    root = screen_urdf(
+        f'<robot name="x"><link name="a"><visual><geometry><mesh filename="{name}"/>'
+        "</geometry></visual></link></robot>"
+    )
+    if ok:
+        check_mesh_references(root)
+    else:
+        with pytest.raises(UnsafeURDFError):
+            check_mesh_references(root)
