@@ -7,6 +7,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import multiprocessing as mp
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -52,6 +53,7 @@ class JobRunner:
                     str(s.cache_dir),
                     s.workspace_samples,
                     s.workspace_resolution,
+                    os.getpid(),
                 ),
                 daemon=True,
             )

@@ -5,7 +5,7 @@ from __future__ import annotations
 from functools import cache
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -26,6 +26,9 @@ class Settings(BaseSettings):
     )
     workspace_resolution: float = Field(
         default=0.00635, gt=0, le=0.05, description="workspace bin edge [m] (0.25 in)"
+    )
+    api_key: SecretStr | None = Field(
+        default=None, description="when set, routes that write need header X-API-Key"
     )
     workers: int = Field(default=2, ge=1, le=64, description="plan processes at once")
     deadline_grace_s: float = Field(

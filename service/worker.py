@@ -2,15 +2,37 @@
 
 from __future__ import annotations
 
+import os
+import threading
+import time
 import traceback
 from multiprocessing.connection import Connection
 from pathlib import Path
 
 
+def _watch(server_pid: int) -> None:
+    """Exit at once when the server is gone (killed with -9, say): no orphan keeps planning."""
+    while True:
+        time.sleep(0.2)
+        try:
+            os.kill(server_pid, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:
+            pass
+
+
 def plan_worker(
-    conn: Connection, request_json: str, cache_dir: str, samples: int, resolution: float
+    conn: Connection,
+    request_json: str,
+    cache_dir: str,
+    samples: int,
+    resolution: float,
+    server_pid: int | None = None,
 ) -> None:
     """Run one plan; send ("ok", plan JSON) or ("error", one-line reason) and exit."""
+    if server_pid is not None:
+        threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
     try:
         from robot_models.workspace import BuildParameters
         from schemas.plan import PlanRequest

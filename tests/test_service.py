@@ -212,3 +212,52 @@ print(plan.status, plan.metrics.wrench_rank, cmds.status_code)
     )
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == ["converged", "5", "200"]
+
+
+def test_api_key_guards_the_routes_that_write(tmp_path, workspace_cache) -> None:
+    """With GRASP_SOCIETY_API_KEY set, POST and DELETE on plans need X-API-Key; reads do not."""
+    cache, params = workspace_cache
+    s = Server(tmp_path / "db.sqlite3", cache, params.samples)
+    s.env["GRASP_SOCIETY_API_KEY"] = "s3cret"
+    s.start()
+    try:
+        doc = body("fig4_two_sites")
+        r = httpx.post(s.url + "/v1/plans", json=doc, timeout=60)
+        assert r.status_code == 401
+        assert r.headers["content-type"] == "application/problem+json"
+        assert (
+            httpx.post(
+                s.url + "/v1/plans", json=doc, headers={"X-API-Key": "wrong"}, timeout=60
+            ).status_code
+            == 401
+        )
+        ok = httpx.post(s.url + "/v1/plans", json=doc, headers={"X-API-Key": "s3cret"}, timeout=120)
+        assert ok.status_code == 201
+        assert httpx.get(s.url + ok.headers["location"]).status_code == 200  # reads are open
+        assert httpx.delete(s.url + ok.headers["location"]).status_code == 401
+    finally:
+        s.stop()
+
+
+def test_kill_9_during_a_job_leaves_no_job_stuck(tmp_path, workspace_cache) -> None:
+    """kill -9 of the server while a job runs: after a restart the job is failed, with a
+    reason, not stuck in running; the server plans again."""
+    cache, params = workspace_cache
+    s = Server(tmp_path / "db.sqlite3", cache, params.samples).start()
+    doc = body("allegro_cylinder")
+    doc["options"]["max_iterations"] = 4000
+    doc["options"]["deadline_s"] = 300
+    r = httpx.post(s.url + "/v1/plans", json=doc, headers={"Prefer": "respond-async"})
+    loc = r.headers["location"]
+    time.sleep(0.5)
+    s.stop(kill=True)
+    s.start()
+    try:
+        g = httpx.get(s.url + loc)
+        assert g.status_code == 500 and "stopped" in g.json()["detail"]
+        assert (
+            httpx.post(s.url + "/v1/plans", json=body("fig4_two_sites"), timeout=120).status_code
+            == 201
+        )
+    finally:
+        s.stop()

@@ -13,7 +13,7 @@ from robot_models.registry import load_arm, load_hand
 from schemas.commands import Commands
 from schemas.plan import Plan, PlanRequest
 from schemas.service import Job
-from service.deps import MODEL_LOCK, RunnerDep, StoreDep
+from service.deps import MODEL_LOCK, RunnerDep, StoreDep, WriteAccess
 from service.problems import PROBLEM_RESPONSES, ProblemError
 from service.store import JobRow
 
@@ -62,6 +62,7 @@ def _failure(row: JobRow) -> ProblemError:
     "",
     operation_id="create_plan",
     status_code=201,
+    dependencies=[WriteAccess],
     responses={
         201: {"model": Plan, "description": "the plan (Location: its URL)"},
         202: {"model": Job, "description": "a job to poll (respond-async)"},
@@ -123,7 +124,9 @@ async def get_plan(plan_id: str, store: StoreDep) -> Response:
     raise _failure(row)
 
 
-@router.delete("/{plan_id}", operation_id="delete_plan", response_model=Job)
+@router.delete(
+    "/{plan_id}", operation_id="delete_plan", response_model=Job, dependencies=[WriteAccess]
+)
 async def delete_plan(plan_id: str, store: StoreDep, runner: RunnerDep) -> Job:
     """Cancel a queued or running plan (its worker is stopped); a finished plan stays."""
     row = store.get(plan_id)
