@@ -261,3 +261,58 @@ def test_kill_9_during_a_job_leaves_no_job_stuck(tmp_path, workspace_cache) -> N
         )
     finally:
         s.stop()
+
+
+def _workers_of(server_pid: int) -> list[int]:
+    """Plan worker processes: forked by the server's forkserver (grandchildren)."""
+    import os
+
+    def ppid(pid: int) -> int:
+        with open(f"/proc/{pid}/stat") as fh:
+            return int(fh.read().rsplit(")", 1)[1].split()[1])
+
+    pids = [int(p) for p in os.listdir("/proc") if p.isdigit()]
+    children = {p for p in pids if _safe(ppid, p) == server_pid}
+    return [p for p in pids if _safe(ppid, p) in children]
+
+
+def _safe(fn, pid: int) -> int:
+    try:
+        return int(fn(pid))
+    except (OSError, ValueError, IndexError):
+        return -1
+
+
+def test_a_dying_worker_fails_its_job_and_the_pool_survives(tmp_path, workspace_cache) -> None:
+    import os
+    import signal
+
+    cache, params = workspace_cache
+    s = Server(tmp_path / "db.sqlite3", cache, params.samples).start()
+    try:
+        doc = body("allegro_cylinder")
+        doc["options"]["max_iterations"] = 3000
+        doc["options"]["deadline_s"] = 300
+        r = httpx.post(s.url + "/v1/plans", json=doc, headers={"Prefer": "respond-async"})
+        loc = r.headers["location"]
+        assert s.proc is not None
+        workers: list[int] = []
+        for _ in range(100):
+            workers = _workers_of(s.proc.pid)
+            if workers:
+                break
+            time.sleep(0.05)
+        assert workers, "no worker process found"
+        os.kill(workers[0], signal.SIGKILL)
+        for _ in range(100):
+            g = httpx.get(s.url + loc)
+            if g.status_code != 202:
+                break
+            time.sleep(0.05)
+        assert g.status_code == 500 and "died" in g.json()["detail"]
+        assert (
+            httpx.post(s.url + "/v1/plans", json=body("fig4_two_sites"), timeout=120).status_code
+            == 201
+        )
+    finally:
+        s.stop()
