@@ -13,6 +13,20 @@ from robot_models.spec import ERD_PREFIX, ArmSpec, HandSpec, load_spec, resolve_
 
 _HERE = Path(__file__).resolve().parent
 SPEC_DIRS = (_HERE / "urdf", _HERE / "specs")
+_EXTRA_DIRS: list[Path] = []  # folders of uploaded hands (spec JSON beside its URDF)
+
+
+def add_spec_dir(folder: Path) -> None:
+    """Also know the models whose specs lie in ``folder`` (``*.json``); rescans."""
+    folder = Path(folder)
+    if folder not in _EXTRA_DIRS:
+        _EXTRA_DIRS.append(folder)
+    refresh()
+
+
+def refresh() -> None:
+    """Forget the scanned entries (after a new spec was written)."""
+    _entries.cache_clear()
 
 
 @dataclass(frozen=True)
@@ -38,6 +52,11 @@ def _entries() -> dict[str, ModelEntry]:
             spec = load_spec(path)
             source = "example-robot-data" if spec.urdf.startswith(ERD_PREFIX) else "bundled"
             out[spec.name] = ModelEntry(spec, source)
+    for folder in _EXTRA_DIRS:
+        for path in sorted(folder.glob("*.json")):
+            spec = load_spec(path)
+            if spec.name not in out:  # an upload never shadows a bundled model
+                out[spec.name] = ModelEntry(spec, "uploaded")
     return out
 
 

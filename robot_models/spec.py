@@ -20,6 +20,7 @@ The kinematic chains are found from the URDF tree, never listed here.
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from collections.abc import Mapping
@@ -176,11 +177,12 @@ def parse_spec(data: Mapping[str, Any], source_dir: Path | None = None) -> HandS
 
 
 def load_spec(path: str | Path) -> HandSpec | ArmSpec:
-    """Read a spec from a TOML file; its relative ``urdf`` is resolved beside the file."""
+    """Read a spec from a TOML (or JSON) file; its relative ``urdf`` resolves beside it."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+        text = path.read_text(encoding="utf-8")
+        data = json.loads(text) if path.suffix == ".json" else tomllib.loads(text)
+    except (OSError, tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
         raise SpecError(f"cannot read spec {path}: {exc}") from exc
     return parse_spec(data, source_dir=path.parent)
 

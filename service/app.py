@@ -8,12 +8,12 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 from fastapi.routing import APIRoute
 
-from robot_models.registry import arm_entries, hand_entries, load_arm, load_hand
+from robot_models.registry import add_spec_dir, arm_entries, hand_entries, load_arm, load_hand
 from service import problems
 from service.jobs import JobRunner
 from service.limits import BodyLimit
 from service.routes import analyses, models, plans, system
-from service.settings import Settings, get_settings
+from service.settings import Settings, get_settings, uploads_folder
 from service.store import Store
 
 
@@ -28,6 +28,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         store = Store(settings.database)
         store.recover()
+        uploads = uploads_folder(settings)
+        uploads.mkdir(parents=True, exist_ok=True)
+        add_spec_dir(uploads)
         # The models every route may touch, loaded once (the registry caches them).
         for name, entry in hand_entries().items():
             if entry.available:

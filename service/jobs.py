@@ -11,7 +11,7 @@ import os
 import time
 from dataclasses import dataclass, field
 
-from service.settings import Settings
+from service.settings import Settings, uploads_folder
 from service.store import Store
 from service.worker import plan_worker
 
@@ -54,6 +54,7 @@ class JobRunner:
                     s.workspace_samples,
                     s.workspace_resolution,
                     os.getpid(),
+                    str(uploads_folder(s)),
                 ),
                 daemon=True,
             )

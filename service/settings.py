@@ -30,6 +30,9 @@ class Settings(BaseSettings):
     api_key: SecretStr | None = Field(
         default=None, description="when set, routes that write need header X-API-Key"
     )
+    uploads_dir: Path | None = Field(
+        default=None, description="uploaded hands (default: <cache_dir>/uploaded-hands)"
+    )
     workers: int = Field(default=2, ge=1, le=64, description="plan processes at once")
     deadline_grace_s: float = Field(
         default=5.0, ge=0, le=600, description="past a plan's deadline, the hard stop [s]"
@@ -40,6 +43,10 @@ class Settings(BaseSettings):
     workspace_samples: int = Field(
         default=2**18, ge=2**8, le=2**22, description="joint-space samples per finger"
     )
+
+
+def uploads_folder(settings: Settings) -> Path:
+    return settings.uploads_dir or settings.cache_dir / "uploaded-hands"
 
 
 @cache

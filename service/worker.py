@@ -29,12 +29,17 @@ def plan_worker(
     samples: int,
     resolution: float,
     server_pid: int | None = None,
+    uploads_dir: str | None = None,
 ) -> None:
     """Run one plan; send ("ok", plan JSON) or ("error", one-line reason) and exit."""
     if server_pid is not None:
         threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
     try:
+        from robot_models.registry import add_spec_dir
         from robot_models.workspace import BuildParameters
+
+        if uploads_dir is not None:
+            add_spec_dir(Path(uploads_dir))
         from schemas.plan import PlanRequest
         from service.convert import run_plan
 

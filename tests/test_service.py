@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import httpx
 import numpy as np
@@ -316,3 +317,85 @@ def test_a_dying_worker_fails_its_job_and_the_pool_survives(tmp_path, workspace_
         )
     finally:
         s.stop()
+
+
+UTAH_URDF = (
+    Path(__file__).resolve().parent.parent / "robot_models" / "urdf" / "utah_mit_hand.urdf"
+).read_text()
+UPLOAD_SPEC = {
+    "name": "my_utah",
+    "palm_frame": "palm",
+    "fingers": {"index": {"tip_frame": "index_tip", "tip_radius": 0.0095}},
+}
+
+
+def _upload(server, urdf: str, spec: dict | str, **kw) -> httpx.Response:
+    text = spec if isinstance(spec, str) else json.dumps(spec)
+    return httpx.post(
+        server.url + "/v1/models/hands",
+        files={"urdf": ("h.urdf", urdf)},
+        data={"spec": text},
+        timeout=60,
+        **kw,
+    )
+
+
+def test_uploaded_hand_plans_by_name(server) -> None:
+    r = _upload(server, UTAH_URDF, UPLOAD_SPEC)
+    assert r.status_code == 201, r.text
+    assert r.json()["fingers"][0]["name"] == "index"
+    assert _upload(server, UTAH_URDF, UPLOAD_SPEC).status_code == 409  # the name is taken
+    doc = body("fig5_index_isotropic")
+    doc["hand"] = "my_utah"
+    p = httpx.post(server.url + "/v1/plans", json=doc, timeout=120)
+    assert p.status_code == 201, p.text
+    assert p.json()["status"] == "converged"
+
+
+EVIL = {
+    "xxe": """<?xml version="1.0"?><!DOCTYPE robot [<!ENTITY s SYSTEM "file:///etc/passwd">]>
+<robot name="x"><link name="palm"/><link name="a&s;"/></robot>""",
+    "laughs": """<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaaaaaaaa">
+<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;"><!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;">]>
+<robot name="x"><link name="&c;"/></robot>""",
+    "traversal": UTAH_URDF.replace(
+        '<sphere radius="0.0095"/>', '<mesh filename="../../../etc/passwd"/>', 1
+    ),
+    "mesh": UTAH_URDF.replace('<sphere radius="0.0095"/>', '<mesh filename="meshes/tip.stl"/>', 1),
+    "absolute": UTAH_URDF.replace('<sphere radius="0.0095"/>', '<mesh filename="/etc/passwd"/>', 1),
+}
+
+
+@pytest.mark.parametrize("case", list(EVIL))
+def test_hostile_uploads_are_refused(server, case: str) -> None:
+    spec = dict(UPLOAD_SPEC, name=f"evil_{case}")
+    r = _upload(server, EVIL[case], spec)
+    assert r.status_code == 422, r.text
+    assert r.headers["content-type"] == "application/problem+json"
+    assert "root:" not in r.text  # nothing of /etc/passwd comes back
+    assert httpx.get(server.url + f"/v1/models/hands/evil_{case}").status_code == 404
+
+
+@pytest.mark.parametrize(
+    "spec,status",
+    [
+        (
+            dict(
+                UPLOAD_SPEC,
+                name="bad_frame",
+                fingers={"index": {"tip_frame": "nope", "tip_radius": 0.01}},
+            ),
+            422,
+        ),
+        ("{not json", 422),
+        (dict(UPLOAD_SPEC, name="../x"), 422),
+        (dict(UPLOAD_SPEC, name="utah_mit"), 409),
+    ],
+)
+def test_bad_specs_are_refused(server, spec, status: int) -> None:
+    assert _upload(server, UTAH_URDF, spec).status_code == status
+
+
+def test_oversized_upload_is_413(server) -> None:
+    big = UTAH_URDF + "<!--" + "x" * 2_100_000 + "-->"
+    assert _upload(server, big, dict(UPLOAD_SPEC, name="big")).status_code == 413
