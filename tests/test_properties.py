@@ -99,3 +99,45 @@ def test_outputs_are_finite(seed, n, mu, stability, load) -> None:
         assert r.error <= np.linalg.norm(T.wrenches) + 1e-6  # never worse than no contact
     m = grasp_metrics(s)
     assert all(np.isfinite([m.epsilon, m.min_singular_value, m.isotropy, m.closure_margin]))
+
+
+finite = st.floats(-1.0, 1.0, allow_nan=False)
+
+
+@settings(max_examples=40, deadline=None)
+@given(x=st.lists(finite, min_size=3, max_size=3).map(np.array), mu=st.floats(0.0, 3.0))
+def test_surfaces_and_contacts_give_finite_outputs(x, mu) -> None:
+    """Any query point gives a finite closest point, frame, derivatives and wrenches."""
+    from robot_models.surfaces import Ellipsoid, RoundedBox
+
+    for shape in (
+        Sphere(0.04),
+        Cylinder(),
+        Ellipsoid([0.05, 0.03, 0.02]),
+        RoundedBox([0.05, 0.03, 0.02], 0.008),
+    ):
+        sp = shape.project(0.2 * x)
+        c = PointContact(sp, mu, L)
+        for arr in (
+            sp.position,
+            sp.frame,
+            sp.dn_ds,
+            sp.dt1_ds,
+            c.wrench_matrix,
+            c.derivative_wrench_matrices(),
+            c.wrench_basis().basis,
+        ):
+            assert np.all(np.isfinite(arr))
+
+
+@settings(max_examples=40, deadline=None)
+@given(frac=st.lists(st.floats(0.0, 1.0), min_size=4, max_size=4))
+def test_kinematics_give_finite_outputs(frac) -> None:
+    """Any configuration within the limits: finite tip, Jacobian, conditioning."""
+    from robot_models.registry import load_hand
+
+    f = load_hand("utah_mit").finger("thumb")
+    q = f.lower + np.array(frac) * (f.upper - f.lower)
+    c = f.conditioning(q)
+    assert np.all(np.isfinite(f.fingertip(q))) and np.all(np.isfinite(f.jacobian(q)))
+    assert np.isfinite(c.weight) and np.isfinite(c.index) and np.all(c.singular_values >= 0)

@@ -399,3 +399,13 @@ def test_bad_specs_are_refused(server, spec, status: int) -> None:
 def test_oversized_upload_is_413(server) -> None:
     big = UTAH_URDF + "<!--" + "x" * 2_100_000 + "-->"
     assert _upload(server, big, dict(UPLOAD_SPEC, name="big")).status_code == 413
+
+
+def test_unknown_solver_is_a_problem(server) -> None:
+    doc = body("fig4_two_sites")
+    doc["options"] = {"solver": "gurobi9000"}
+    r = httpx.post(server.url + "/v1/plans", json=doc)
+    assert r.status_code == 422 and "installed" in r.json()["detail"]
+    a = json.loads((EX / "analysis_three_points.json").read_text())
+    a["options"] = {"solver": "nope"}
+    assert httpx.post(server.url + "/v1/analyses", json=a).status_code == 422

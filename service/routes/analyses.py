@@ -22,4 +22,7 @@ def _locked(req: AnalysisRequest) -> Analysis:
 @router.post("", operation_id="create_analysis", response_model=Analysis)
 async def create_analysis(req: AnalysisRequest) -> Analysis:
     """Rank, task error and vector, epsilon, conditioning and balancing forces of a grasp."""
+    from service.routes.plans import check_solver
+
+    check_solver(req.options.solver)
     return await run_in_threadpool(_locked, req)

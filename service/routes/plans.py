@@ -29,8 +29,23 @@ def _job(row: JobRow) -> Job:
     return Job(id=row.id, state=state, location=_location(row.id), detail=row.detail)
 
 
+def check_solver(name: str) -> None:
+    """A solver name must be one this installation can run (422 listing them otherwise)."""
+    from solvers.cvx import installed
+
+    known = sorted(set(installed()) | {"clarabel", "osqp"})
+    if name.lower() not in known:
+        raise ProblemError(
+            422,
+            "Unknown solver",
+            f"solver {name!r} is not installed; installed: {', '.join(known)}",
+            "/problems/unknown-solver",
+        )
+
+
 def _check(req: PlanRequest) -> None:
     """Names the request uses must exist (422 otherwise), before any worker starts."""
+    check_solver(req.options.solver)
     if req.hand is not None:
         hand = load_hand(req.hand)
         for f in req.fingers:
