@@ -27,7 +27,7 @@ from solvers.contact_system import (
 )
 from solvers.ik import DifferentialIK, IKResult, finger_ik
 from solvers.state import GraspState
-from solvers.status import SolveInfo, SolverOptions
+from solvers.status import SolveInfo, SolverOptions, SolveStatus
 from solvers.task import TaskSet
 from solvers.task_error import TaskError, TaskErrorResult
 
@@ -46,6 +46,11 @@ class PlanSettings:
     # QPs through Clarabel too: OSQP is faster on the migration QP but was inaccurate on the
     # hand-step QP's coupled equality rows (docs/solvers.md).
     qp_options: SolverOptions = field(default_factory=SolverOptions)
+    # The task error's second solver, used when the first reports a numerical fault
+    # (error or inaccurate): SCS through cvxpy, a different algorithm (first-order).
+    fallback: SolverOptions | None = field(
+        default_factory=lambda: SolverOptions(solver="scs", backend="cvxpy", tolerance=1e-7)
+    )
 
 
 @dataclass
@@ -73,6 +78,7 @@ class GraspModel:
         self.load = load
         self.settings = settings
         self.counter = SolveCounter()
+        self.fallbacks = 0  # task-error solves retried with the fallback solver
         self._task_error: dict[tuple[object, ...], TaskError] = {}
         self._ik: dict[int, DifferentialIK] = {}
         self._sigma_ref: dict[str, float] = {}
@@ -117,6 +123,22 @@ class GraspModel:
             )
         res = self._task_error[key].solve(system, self.tasks)
         self.counter.add(res.info)
+        if res.info.status in (SolveStatus.ERROR, SolveStatus.INACCURATE) and (
+            self.settings.fallback is not None
+        ):
+            # A numerical fault: the same problem once more through the fallback solver.
+            fkey = ("fallback", *key)
+            if fkey not in self._task_error:
+                self._task_error[fkey] = TaskError(
+                    key, self.tasks.size, self.settings.fallback, model=self.settings.error_model
+                )
+            again = self._task_error[fkey].solve(system, self.tasks)
+            self.counter.add(again.info)
+            self.fallbacks += 1
+            if again.info.status.usable and (
+                not res.info.status.usable or again.info.status == SolveStatus.OPTIMAL
+            ):
+                return again
         return res
 
     # --- fingers onto their sites -------------------------------------------------------

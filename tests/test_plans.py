@@ -261,3 +261,34 @@ def test_unreachable_initial_contacts_are_a_status(workspace_cache) -> None:
     doc["initial"] = {"hand_pose": {"position": [0.0, 0.0, 0.0]}}  # 0.5 m from the object
     plan = run_plan(PlanRequest.model_validate(doc), cache, params)
     assert plan.status == "unreachable" and plan.message
+
+
+def test_a_solver_fault_falls_back_to_the_second_solver(monkeypatch) -> None:
+    """When the direct Clarabel solve reports a numerical error, the task error is solved
+    again through the fallback (SCS via cvxpy) and the plan still converges."""
+    import solvers.conic as conic
+    from solvers.status import SolveInfo, SolveStatus
+
+    real = conic.ConicProgram.solve
+    calls = {"n": 0}
+
+    def flaky(self, options):
+        sol = real(self, options)
+        calls["n"] += 1
+        if calls["n"] % 3 == 0:  # every third direct solve "fails"
+            return conic.ConicSolution(
+                sol.x * np.nan,
+                sol.z,
+                sol.s,
+                SolveInfo(SolveStatus.ERROR, "clarabel", message="fault"),
+            )
+        return sol
+
+    monkeypatch.setattr(conic.ConicProgram, "solve", flaky)
+    from service.convert import plan_problem
+    from solvers.conditioning_agent import ConditioningAgent
+
+    agent = ConditioningAgent(plan_problem(request("fig4_two_sites"), None))
+    plan = agent.run()
+    assert plan.status == "converged" and agent.model.fallbacks > 0
+    assert np.isfinite(plan.error.error) and plan.metrics.wrench_rank == 5
