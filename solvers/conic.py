@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import clarabel
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from solvers.status import SolveInfo, SolverOptions, SolveStatus
-from solvers.template import SparseTemplate
+from solvers.template import BlockProgram
 
 Array = NDArray[np.float64]
 
@@ -43,18 +43,12 @@ class ConicSolution:
     info: SolveInfo
 
 
-class ConicProgram:
+class ConicProgram(BlockProgram):
     """Rows are added as cones; blocks of A and P are declared; data is set, then solved."""
 
-    def __init__(self, n_vars: int, quadratic: bool = False) -> None:
-        self.n = n_vars
-        self.quadratic = quadratic
+    def __init__(self, n_vars: int) -> None:
+        super().__init__(n_vars)
         self._cones: list[tuple[str, int]] = []
-        self.m = 0
-        self._A_blocks: list[tuple[int, int, tuple[int, int]]] = []
-        self._P_blocks: list[tuple[int, int, tuple[int, int]]] = []
-        self.A: SparseTemplate | None = None
-        self.P: SparseTemplate | None = None
         self.b = np.zeros(0)
         self.q = np.zeros(n_vars)
         self._solver: clarabel.DefaultSolver | None = None
@@ -73,27 +67,9 @@ class ConicProgram:
         self.m += size
         return first
 
-    def a_block(self, row: int, col: int, shape: tuple[int, int]) -> int:
-        self._A_blocks.append((row, col, shape))
-        return len(self._A_blocks) - 1
-
-    def p_block(self, row: int, col: int, shape: tuple[int, int]) -> int:
-        self._P_blocks.append((row, col, shape))
-        return len(self._P_blocks) - 1
-
     def finalize(self) -> None:
-        self.A = SparseTemplate.from_blocks((self.m, self.n), self._A_blocks)
-        self.P = SparseTemplate.from_blocks((self.n, self.n), self._P_blocks, True)
+        self._build_templates()
         self.b = np.zeros(self.m)
-
-    # --- data ---------------------------------------------------------------------------
-    def set_a(self, block: int, values: ArrayLike) -> None:
-        assert self.A is not None
-        self.A.set(block, values)
-
-    def set_p(self, block: int, values: ArrayLike) -> None:
-        assert self.P is not None
-        self.P.set(block, values)
 
     @property
     def cones(self) -> list[object]:

@@ -9,11 +9,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import osqp
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from solvers.conic import ConicProgram
 from solvers.status import SolveInfo, SolverOptions, SolveStatus
-from solvers.template import SparseTemplate
+from solvers.template import BlockProgram
 
 Array = NDArray[np.float64]
 
@@ -39,7 +39,7 @@ class QPSolution:
     info: SolveInfo
 
 
-class QuadraticProgram:
+class QuadraticProgram(BlockProgram):
     """Row groups are equalities (A x = u) or ranges (l <= A x <= u); a block lies in one group.
 
     Next to the OSQP form it keeps the same problem as a conic program for Clarabel, each
@@ -47,12 +47,8 @@ class QuadraticProgram:
     """
 
     def __init__(self, n_vars: int) -> None:
-        self.n = n_vars
-        self.m = 0
+        super().__init__(n_vars)
         self._groups: list[tuple[int, int, bool, int]] = []  # (first row, size, eq, conic row)
-        self._A_blocks: list[tuple[int, int, tuple[int, int]]] = []
-        self.A: SparseTemplate | None = None
-        self.P: SparseTemplate | None = None
         self.q = np.zeros(n_vars)
         self.l = np.zeros(0)
         self.u = np.zeros(0)
@@ -60,7 +56,6 @@ class QuadraticProgram:
         self._osqp_options: SolverOptions | None = None
         self.conic = ConicProgram(n_vars)
         self._conic_blocks: list[tuple[int, int | None]] = []
-        self._P_blocks: list[tuple[int, int, tuple[int, int]]] = []
         self._eq_mask: NDArray[np.bool_] | None = None
 
     def rows(self, size: int, equality: bool = False) -> int:
@@ -84,28 +79,17 @@ class QuadraticProgram:
         upper = self.conic.a_block(r, col, shape)
         lower = None if eq else self.conic.a_block(r + size, col, shape)
         self._conic_blocks.append((upper, lower))
-        self._A_blocks.append((row, col, shape))
-        return len(self._A_blocks) - 1
+        return super().a_block(row, col, shape)
 
     def p_block(self, row: int, col: int, shape: tuple[int, int]) -> int:
-        self._P_blocks.append((row, col, shape))
         self.conic.p_block(row, col, shape)
-        return len(self._P_blocks) - 1
+        return super().p_block(row, col, shape)
 
     def finalize(self) -> None:
-        self.A = SparseTemplate.from_blocks((self.m, self.n), self._A_blocks)
-        self.P = SparseTemplate.from_blocks((self.n, self.n), self._P_blocks, True)
+        self._build_templates()
         self.conic.finalize()
         self.l = np.zeros(self.m)
         self.u = np.zeros(self.m)
-
-    def set_a(self, block: int, values: ArrayLike) -> None:
-        assert self.A is not None
-        self.A.set(block, values)
-
-    def set_p(self, block: int, values: ArrayLike) -> None:
-        assert self.P is not None
-        self.P.set(block, values)
 
     def solve(self, options: SolverOptions) -> QPSolution:
         if options.solver.lower() == "osqp":

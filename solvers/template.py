@@ -102,3 +102,38 @@ class SparseTemplate:
         M = self._csc.copy()
         M.data = self.data()
         return M
+
+
+class BlockProgram:
+    """What a program with fixed-pattern A and P shares: blocks are declared, the templates
+    built once (``_build_templates``), then block values written on every solve."""
+
+    def __init__(self, n_vars: int) -> None:
+        self.n = n_vars
+        self.m = 0
+        self._A_blocks: list[tuple[int, int, tuple[int, int]]] = []
+        self._P_blocks: list[tuple[int, int, tuple[int, int]]] = []
+        self.A: SparseTemplate | None = None
+        self.P: SparseTemplate | None = None
+
+    def a_block(self, row: int, col: int, shape: tuple[int, int]) -> int:
+        """Declare a dense block of A at (row, col); returns its id."""
+        self._A_blocks.append((row, col, shape))
+        return len(self._A_blocks) - 1
+
+    def p_block(self, row: int, col: int, shape: tuple[int, int]) -> int:
+        """Declare a dense block of P (its upper triangle is kept); returns its id."""
+        self._P_blocks.append((row, col, shape))
+        return len(self._P_blocks) - 1
+
+    def _build_templates(self) -> None:
+        self.A = SparseTemplate.from_blocks((self.m, self.n), self._A_blocks)
+        self.P = SparseTemplate.from_blocks((self.n, self.n), self._P_blocks, True)
+
+    def set_a(self, block: int, values: ArrayLike) -> None:
+        assert self.A is not None, "finalize() first"
+        self.A.set(block, values)
+
+    def set_p(self, block: int, values: ArrayLike) -> None:
+        assert self.P is not None, "finalize() first"
+        self.P.set(block, values)
