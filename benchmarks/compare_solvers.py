@@ -27,16 +27,16 @@ import numpy as np
 from instances import random_grasp, random_reach
 
 from robot_models.contact import PointContact
-from solvers.capability import WrenchCapability
-from solvers.contact_system import ContactSystem
-from solvers.cvx import installed
-from solvers.grasp_forces import GraspForceOptimization
-from solvers.hand_step import HandStep
-from solvers.ik import DifferentialIK
-from solvers.migration import ObjectMigration, residual_jacobians
-from solvers.status import SolverOptions
-from solvers.task import TaskSet, task_set
-from solvers.task_error import TaskError
+from solvers.programs.cvx import installed
+from solvers.programs.status import SolverOptions
+from solvers.subproblems.capability import WrenchCapability
+from solvers.subproblems.contact_system import ContactSystem
+from solvers.subproblems.grasp_forces import GraspForceOptimization
+from solvers.subproblems.hand_step import HandStep
+from solvers.subproblems.ik import DifferentialIK
+from solvers.subproblems.migration import ObjectMigration, residual_jacobians
+from solvers.subproblems.task import TaskSet, task_set
+from solvers.subproblems.task_error import TaskError
 
 L = 0.0508
 SOCP_CVXPY = ("clarabel", "scs", "ecos")
@@ -51,7 +51,7 @@ def plan_states(names: list[str]) -> list[tuple[str, ContactSystem, list[PointCo
     from service.convert import plan_problem
     from service.examples import examples_dir
     from service.settings import get_settings
-    from solvers.conditioning_agent import ConditioningAgent
+    from solvers.society.conditioning_agent import ConditioningAgent
 
     out = []
     for name in names:
@@ -316,7 +316,7 @@ def whole_plans(names: list[str], socp: list[str]) -> list[dict[str, object]]:
     from service.convert import plan_problem
     from service.examples import examples_dir
     from service.settings import get_settings
-    from solvers.conditioning_agent import plan
+    from solvers.society.conditioning_agent import plan
 
     out = []
     for name in names:

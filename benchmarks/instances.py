@@ -6,8 +6,8 @@ import numpy as np
 
 from robot_models.contact import PointContact
 from robot_models.surfaces import Cylinder, Sphere
-from solvers.contact_system import ContactSystem, from_contacts
-from solvers.reach import FingerReach
+from solvers.subproblems.contact_system import ContactSystem, from_contacts
+from solvers.subproblems.reach import FingerReach
 
 L = 0.0508  # [m] torque scale: the paper's cylinder radius
 

@@ -30,7 +30,7 @@ from schemas.plan import PlanRequest
 from service.convert import plan_problem
 from service.examples import examples_dir
 from service.settings import get_settings
-from solvers.conditioning_agent import plan
+from solvers.society.conditioning_agent import plan
 
 FINGER_SETS = [
     ["index"],

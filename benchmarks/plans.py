@@ -26,7 +26,7 @@ from schemas.plan import PlanRequest  # noqa: E402
 from service.convert import plan_problem  # noqa: E402
 from service.examples import EXAMPLE_PLANS, examples_dir  # noqa: E402
 from service.settings import get_settings  # noqa: E402
-from solvers.conditioning_agent import plan  # noqa: E402
+from solvers.society.conditioning_agent import plan  # noqa: E402
 
 EXAMPLES = examples_dir()
 NAMES = list(EXAMPLE_PLANS)
@@ -37,8 +37,8 @@ def unit_solve_ms(repeat: int = 300) -> float:
     problem, solver call only), median, measured in this run."""
     from robot_models.contact import PointContact
     from robot_models.surfaces import Cylinder
-    from solvers.capability import WrenchCapability
-    from solvers.contact_system import object_only_system
+    from solvers.subproblems.capability import WrenchCapability
+    from solvers.subproblems.contact_system import object_only_system
 
     cyl = Cylinder()
     cs = [

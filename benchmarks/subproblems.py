@@ -21,13 +21,13 @@ from types import SimpleNamespace
 import numpy as np
 from instances import random_grasp, random_reach
 
-from solvers.capability import WrenchCapability
-from solvers.grasp_forces import GraspForceOptimization
-from solvers.hand_step import HandStep
-from solvers.migration import ObjectMigration, residual_jacobians
-from solvers.status import SolverOptions
-from solvers.task import task_set
-from solvers.task_error import TaskError
+from solvers.programs.status import SolverOptions
+from solvers.subproblems.capability import WrenchCapability
+from solvers.subproblems.grasp_forces import GraspForceOptimization
+from solvers.subproblems.hand_step import HandStep
+from solvers.subproblems.migration import ObjectMigration, residual_jacobians
+from solvers.subproblems.task import task_set
+from solvers.subproblems.task_error import TaskError
 
 L = 0.0508
 
@@ -111,7 +111,7 @@ def bench_size(n: int, repeat: int, rng: np.random.Generator) -> list[dict]:
     )
     if n == 1:  # the IK QP is per finger: one row, at "1 contact"
         from robot_models.registry import load_hand
-        from solvers.ik import DifferentialIK
+        from solvers.subproblems.ik import DifferentialIK
 
         f = load_hand("utah_mit").finger("index")
         q = f.nominal
@@ -132,7 +132,7 @@ def _cvx_ik_step(J, e, q, lower, upper):
     """The IK QP step in cvxpy (OSQP), Parameters built once."""
     import cvxpy as cp
 
-    from solvers.cvx import solve_cvxpy
+    from solvers.programs.cvx import solve_cvxpy
 
     if not _IK_CVX:
         dq = cp.Variable(4)

@@ -5,16 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.chain import ChainEvaluator, KinematicChain
 from robot_models.conditioning import Conditioning, conditioning
 from robot_models.errors import SpecError
 from robot_models.hand import nominal_configuration, require_fixed_to_root
 from robot_models.spec import ArmSpec, load_spec, resolve_urdf_path
 from robot_models.urdf import load_model, urdf_digest
-
-Array = NDArray[np.float64]
 
 
 class Arm:

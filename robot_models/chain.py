@@ -14,10 +14,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from robot_models.arrays import Array
 from robot_models.errors import ConfigurationError, SpecError
 from robot_models.urdf import frame_id
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

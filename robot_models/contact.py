@@ -19,13 +19,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.errors import ShapeError
 from robot_models.surfaces.base import SurfacePoint
 from robot_models.transforms import skew
-
-Array = NDArray[np.float64]
 
 
 def wrench_of(force: Array, point: Array, torque_scale: float) -> Array:

@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.chain import ChainEvaluator, KinematicChain
 from robot_models.conditioning import (
     Conditioning,
@@ -19,8 +20,6 @@ from robot_models.conditioning import (
 from robot_models.errors import SpecError
 from robot_models.spec import FingerSpec, HandSpec, load_spec, resolve_urdf_path
 from robot_models.urdf import frame_id, load_model, urdf_digest
-
-Array = NDArray[np.float64]
 
 
 def nominal_configuration(model: pin.Model, nominal: Mapping[str, float]) -> Array:

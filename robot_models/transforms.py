@@ -6,11 +6,10 @@ Transforms are named ``T_parent_child``: ``T_world_palm @ p_palm`` gives ``p_wor
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.errors import ShapeError
-
-Array = NDArray[np.float64]
 
 
 def skew(v: ArrayLike) -> Array:

@@ -36,9 +36,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 from scipy.stats import qmc
 
+from robot_models.arrays import Array
 from robot_models.hand import Finger, Hand
 
-Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
 
 BIN_SIZE = 0.00635  # [m] the paper's 0.25 in

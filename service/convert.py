@@ -19,13 +19,13 @@ from schemas.commands import ArmCommandOut, Commands, FingerCommandOut, HandComm
 from schemas.common import Pose, PoseOut
 from schemas.objects import BoxObject, CylinderObject, EllipsoidObject, ObjectModel, SphereObject
 from schemas.plan import PlanRequest
-from solvers.analysis import Analysis, TaskSpec, analyze_hand, analyze_points
-from solvers.commands import DEFAULT_MOUNT, arm_command, finger_command
-from solvers.conditioning_agent import Plan, PlanProblem, plan
-from solvers.grasp_model import PlanSettings
-from solvers.metrics import GraspMetrics
-from solvers.status import SolverOptions
-from solvers.task_error import TaskErrorResult
+from solvers.programs.status import SolverOptions
+from solvers.society.analysis import Analysis, TaskSpec, analyze_hand, analyze_points
+from solvers.society.commands import DEFAULT_MOUNT, arm_command, finger_command
+from solvers.society.conditioning_agent import Plan, PlanProblem, plan
+from solvers.society.grasp_model import PlanSettings
+from solvers.subproblems.metrics import GraspMetrics
+from solvers.subproblems.task_error import TaskErrorResult
 
 
 def pose_to_matrix(pose: Pose) -> np.ndarray:

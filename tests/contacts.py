@@ -7,7 +7,7 @@ import numpy as np
 from robot_models.contact import PointContact
 from robot_models.surfaces import Cylinder, Sphere, Surface
 from robot_models.surfaces.base import SurfacePoint
-from solvers.contact_system import ContactSystem, object_only_system
+from solvers.subproblems.contact_system import ContactSystem, object_only_system
 
 L = 0.0508
 
@@ -38,7 +38,7 @@ def random_system(
         )
         for _ in range(n)
     ]
-    from solvers.contact_system import from_contacts
+    from solvers.subproblems.contact_system import from_contacts
 
     if kind == "ellipsoid":
         A = []

@@ -14,8 +14,8 @@ from robot_models.transforms import pose_matrix
 from schemas.analysis import AnalysisRequest
 from service.cli import main
 from service.convert import run_analysis
-from solvers.analysis import TaskSpec, analyze_hand, analyze_points
-from solvers.status import SolveStatus
+from solvers.programs.status import SolveStatus
+from solvers.society.analysis import TaskSpec, analyze_hand, analyze_points
 from tests.test_cli import run
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"

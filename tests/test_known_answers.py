@@ -7,15 +7,15 @@ import pytest
 
 from robot_models.contact import PointContact
 from robot_models.surfaces import Cylinder, Sphere
-from solvers.capability import WrenchCapability
-from solvers.contact_system import object_only_system
 from solvers.errors import DegenerateTaskError
-from solvers.grasp_forces import GraspForceOptimization
-from solvers.metrics import grasp_metrics
-from solvers.rank import wrench_rank
-from solvers.status import SolveStatus
-from solvers.task import task_set
-from solvers.task_error import TaskError
+from solvers.programs.status import SolveStatus
+from solvers.subproblems.capability import WrenchCapability
+from solvers.subproblems.contact_system import object_only_system
+from solvers.subproblems.grasp_forces import GraspForceOptimization
+from solvers.subproblems.metrics import grasp_metrics
+from solvers.subproblems.rank import wrench_rank
+from solvers.subproblems.task import task_set
+from solvers.subproblems.task_error import TaskError
 from tests.contacts import L, equator, system_on
 
 E = np.eye(6)
@@ -105,7 +105,7 @@ def test_paper_model_on_a_single_contact() -> None:
     s = system_on(Sphere(L), [[1, 0, 0]], mu=0.5)
     T = task_set([0] * 6, anticipated=[-0.1, 0, 0, 0, 0, 0.3])
     res = TaskError(s.shape_key, T.size, model="paper").solve(s, T)
-    from solvers.rank import wrench_space_basis
+    from solvers.subproblems.rank import wrench_space_basis
 
     B = wrench_space_basis(s)
     outside = T.wrenches[0] - B @ (B.T @ T.wrenches[0])

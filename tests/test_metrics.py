@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from robot_models.surfaces import Sphere
-from solvers.contact_system import object_only_system
-from solvers.metrics import edge_wrenches, epsilon_l1, grasp_metrics
+from solvers.subproblems.contact_system import object_only_system
+from solvers.subproblems.metrics import edge_wrenches, epsilon_l1, grasp_metrics
 from tests.contacts import equator, system_on
 
 

@@ -266,8 +266,8 @@ def test_unreachable_initial_contacts_are_a_status(workspace_cache) -> None:
 def test_a_solver_fault_falls_back_to_the_second_solver(monkeypatch) -> None:
     """When the direct Clarabel solve reports a numerical error, the task error is solved
     again through the fallback (SCS via cvxpy) and the plan still converges."""
-    import solvers.conic as conic
-    from solvers.status import SolveInfo, SolveStatus
+    import solvers.programs.conic as conic
+    from solvers.programs.status import SolveInfo, SolveStatus
 
     real = conic.ConicProgram.solve
     calls = {"n": 0}
@@ -286,7 +286,7 @@ def test_a_solver_fault_falls_back_to_the_second_solver(monkeypatch) -> None:
 
     monkeypatch.setattr(conic.ConicProgram, "solve", flaky)
     from service.convert import plan_problem
-    from solvers.conditioning_agent import ConditioningAgent
+    from solvers.society.conditioning_agent import ConditioningAgent
 
     agent = ConditioningAgent(plan_problem(request("fig4_two_sites"), None))
     plan = agent.run()

@@ -8,11 +8,11 @@ from hypothesis import strategies as st
 
 from robot_models.contact import PointContact
 from robot_models.surfaces import Cylinder, Sphere
-from solvers.capability import WrenchCapability
-from solvers.contact_system import object_only_system
-from solvers.metrics import grasp_metrics
-from solvers.task import task_set
-from solvers.task_error import TaskError
+from solvers.subproblems.capability import WrenchCapability
+from solvers.subproblems.contact_system import object_only_system
+from solvers.subproblems.metrics import grasp_metrics
+from solvers.subproblems.task import task_set
+from solvers.subproblems.task_error import TaskError
 from tests.contacts import L, rotated
 
 quaternions = st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(

@@ -8,20 +8,20 @@ from scipy.spatial.transform import Rotation
 
 from robot_models.contact import PointContact
 from robot_models.surfaces import Cylinder
-from solvers.contact_system import object_only_system
-from solvers.hand_step import (
+from solvers.programs.status import SolverOptions, SolveStatus
+from solvers.subproblems.contact_system import object_only_system
+from solvers.subproblems.hand_step import (
     HandStep,
     conditioning_model,
     fingertip_motion,
     virtual_displacement_search,
     virtual_displacements,
 )
-from solvers.ik import arm_ik, finger_ik, rotation_vector
-from solvers.migration import ObjectMigration, residual_jacobians
-from solvers.reach import FingerReach
-from solvers.status import SolverOptions, SolveStatus
-from solvers.task import task_set
-from solvers.task_error import TaskError
+from solvers.subproblems.ik import arm_ik, finger_ik, rotation_vector
+from solvers.subproblems.migration import ObjectMigration, residual_jacobians
+from solvers.subproblems.reach import FingerReach
+from solvers.subproblems.task import task_set
+from solvers.subproblems.task_error import TaskError
 from tests.contacts import L
 
 PATHS = [
@@ -220,7 +220,7 @@ def test_rotation_vector_against_scipy() -> None:
 
 
 def test_ik_step_paths_agree(utah) -> None:
-    from solvers.ik import DifferentialIK
+    from solvers.subproblems.ik import DifferentialIK
 
     f = utah.finger("ring")
     q = f.nominal
@@ -243,7 +243,7 @@ def test_finger_ik_through_cvxpy_reaches_too(utah) -> None:
 
 
 def test_qp_cvxpy_problems_are_dpp() -> None:
-    from solvers.ik import DifferentialIK
+    from solvers.subproblems.ik import DifferentialIK
 
     assert ObjectMigration([0, 4]).build_cvxpy(12).is_dpp()
     assert HandStep([4, 3]).build_cvxpy().is_dpp()

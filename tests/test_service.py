@@ -14,7 +14,7 @@ import pytest
 
 from robot_models.registry import load_arm, load_hand
 from service.examples import examples_dir
-from solvers.commands import DEFAULT_MOUNT
+from solvers.society.commands import DEFAULT_MOUNT
 from tests.server import Server
 
 EX = examples_dir()

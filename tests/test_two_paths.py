@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solvers.capability import WrenchCapability
-from solvers.cvx import installed
-from solvers.grasp_forces import GraspForceOptimization
-from solvers.status import SolverOptions, SolveStatus
-from solvers.task import task_set
-from solvers.task_error import TaskError
+from solvers.programs.cvx import installed
+from solvers.programs.status import SolverOptions, SolveStatus
+from solvers.subproblems.capability import WrenchCapability
+from solvers.subproblems.grasp_forces import GraspForceOptimization
+from solvers.subproblems.task import task_set
+from solvers.subproblems.task_error import TaskError
 from tests.contacts import random_system
 
 CVX = SolverOptions(backend="cvxpy")

@@ -16,12 +16,11 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.errors import ShapeError
 from robot_models.transforms import inverse, transform_point
-
-Array = NDArray[np.float64]
 
 POLE_COS = np.cos(np.pi / 6)  # |n . z| above this: the x axis is the tangent reference
 

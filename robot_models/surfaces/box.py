@@ -10,12 +10,11 @@ smooth (C1) everywhere. It has no global surface coordinates.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.errors import ShapeError
 from robot_models.surfaces.base import Surface, positive
-
-Array = NDArray[np.float64]
 
 _PATCH = {1: "face", 2: "edge", 3: "corner"}
 

@@ -10,11 +10,10 @@ lies farther out radially than axially, else the cap's.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.surfaces.base import Surface, positive
-
-Array = NDArray[np.float64]
 
 PAPER_RADIUS = 0.0508  # [m], the paper's 4 in diameter
 

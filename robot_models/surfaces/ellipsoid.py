@@ -9,13 +9,12 @@ a hyperellipsoid"), for points inside and outside alike.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
+from robot_models.arrays import Array
 from robot_models.errors import ShapeError
 from robot_models.surfaces.base import Surface, positive
-
-Array = NDArray[np.float64]
 
 
 class Ellipsoid(Surface):

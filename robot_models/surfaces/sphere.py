@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.surfaces.base import Surface, positive
-
-Array = NDArray[np.float64]
 
 
 class Sphere(Surface):

@@ -25,7 +25,7 @@ from schemas.service import ArmInfo, FingerInfo, HandInfo
 from service.deps import SettingsDep, WriteAccess
 from service.problems import PROBLEM_RESPONSES, ProblemError
 from service.settings import uploads_folder
-from solvers.clearance import HandClearance
+from solvers.society.clearance import HandClearance
 
 router = APIRouter(prefix="/v1/models", tags=["models"], responses=PROBLEM_RESPONSES)
 

@@ -31,7 +31,7 @@ def _job(row: JobRow) -> Job:
 
 def check_solver(name: str) -> None:
     """A solver name must be one this installation can run (422 listing them otherwise)."""
-    from solvers.cvx import installed
+    from solvers.programs.cvx import installed
 
     known = sorted(set(installed()) | {"clarabel", "osqp"})
     if name.lower() not in known:

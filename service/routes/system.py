@@ -7,7 +7,7 @@ from importlib.metadata import version
 from fastapi import APIRouter
 
 from schemas.service import Health, SolverInfo
-from solvers.cvx import installed
+from solvers.programs.cvx import installed
 
 router = APIRouter(tags=["system"])
 

@@ -13,15 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
 
-from solvers.contact_system import ContactSystem
-from solvers.grasp_forces import CLOSURE_TOLERANCE, force_closure_margin
-from solvers.rank import wrench_rank
-from solvers.status import SolverOptions
-
-Array = NDArray[np.float64]
+from robot_models.arrays import Array
+from solvers.programs.status import SolverOptions
+from solvers.subproblems.contact_system import ContactSystem
+from solvers.subproblems.grasp_forces import CLOSURE_TOLERANCE, force_closure_margin
+from solvers.subproblems.rank import wrench_rank
 
 
 @dataclass(frozen=True)

@@ -16,22 +16,21 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from robot_models.arrays import Array
 from robot_models.transforms import twist_exp
-from solvers.grasp_model import GraspModel
-from solvers.hand_step import (
+from solvers.society.grasp_model import GraspModel
+from solvers.society.state import GraspState
+from solvers.subproblems.hand_step import (
     HandStep,
     conditioning_model,
     fingertip_motion,
     task_model,
     virtual_displacements,
 )
-from solvers.reach import FingerReach
-from solvers.state import GraspState
-from solvers.task_error import TaskErrorResult
+from solvers.subproblems.reach import FingerReach
+from solvers.subproblems.task_error import TaskErrorResult
 
-Array = NDArray[np.float64]
 Clearance = Callable[[GraspState], bool]
 
 

@@ -11,11 +11,10 @@ import numpy as np
 import osqp
 from numpy.typing import NDArray
 
-from solvers.conic import ConicProgram
-from solvers.status import SolveInfo, SolverOptions, SolveStatus
-from solvers.template import BlockProgram
-
-Array = NDArray[np.float64]
+from robot_models.arrays import Array
+from solvers.programs.conic import ConicProgram
+from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.programs.template import BlockProgram
 
 _OSQP_STATUS = {
     1: SolveStatus.OPTIMAL,

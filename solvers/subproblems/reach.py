@@ -11,12 +11,10 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-from numpy.typing import NDArray
 
+from robot_models.arrays import Array
 from solvers.errors import SubproblemError
-from solvers.qp import QuadraticProgram
-
-Array = NDArray[np.float64]
+from solvers.programs.qp import QuadraticProgram
 
 
 @dataclass(frozen=True)

@@ -19,16 +19,15 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from robot_models.arm import Arm
+from robot_models.arrays import Array
 from robot_models.hand import Finger
-from solvers.cvx import solve_cvxpy
 from solvers.errors import SubproblemError
-from solvers.qp import QPSolution, QuadraticProgram
-from solvers.status import SolveInfo, SolverOptions, SolveStatus
-
-Array = NDArray[np.float64]
+from solvers.programs.cvx import solve_cvxpy
+from solvers.programs.qp import QPSolution, QuadraticProgram
+from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
 
 
 @dataclass(frozen=True)

@@ -11,11 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from solvers.errors import DegenerateTaskError, SubproblemError
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

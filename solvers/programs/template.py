@@ -11,7 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-Array = NDArray[np.float64]
+from robot_models.arrays import Array
 
 
 class SparseTemplate:

@@ -12,26 +12,24 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
+from robot_models.arrays import Array
 from robot_models.contact import PointContact
 from robot_models.hand import Hand
 from robot_models.transforms import inverse
 from robot_models.workspace import WorkspaceModel
-from solvers.contact_system import (
+from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.society.state import GraspState
+from solvers.subproblems.contact_system import (
     ContactSystem,
     fingertip_system,
     from_contacts,
     nominal_sigma,
     normal_force_bound,
 )
-from solvers.ik import DifferentialIK, IKResult, finger_ik
-from solvers.state import GraspState
-from solvers.status import SolveInfo, SolverOptions, SolveStatus
-from solvers.task import TaskSet
-from solvers.task_error import TaskError, TaskErrorResult
-
-Array = NDArray[np.float64]
+from solvers.subproblems.ik import DifferentialIK, IKResult, finger_ik
+from solvers.subproblems.task import TaskSet
+from solvers.subproblems.task_error import TaskError, TaskErrorResult
 
 
 @dataclass(frozen=True)

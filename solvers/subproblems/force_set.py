@@ -9,12 +9,9 @@ from __future__ import annotations
 
 import cvxpy as cp
 import numpy as np
-from numpy.typing import NDArray
 
-from solvers.conic import ConicProgram
-from solvers.contact_system import ContactSystem
-
-Array = NDArray[np.float64]
+from solvers.programs.conic import ConicProgram
+from solvers.subproblems.contact_system import ContactSystem
 
 
 class DirectForceSet:

@@ -11,11 +11,9 @@ paper's cylinder).
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
-from solvers.contact_system import ContactSystem
-
-Array = NDArray[np.float64]
+from robot_models.arrays import Array
+from solvers.subproblems.contact_system import ContactSystem
 
 RANK_TOLERANCE = 1e-9
 

@@ -12,17 +12,16 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from solvers.conic import ConicProgram
-from solvers.contact_system import ContactSystem
-from solvers.cvx import solve_cvxpy
+from robot_models.arrays import Array
 from solvers.errors import SubproblemError
-from solvers.force_set import CvxpyForceSet, DirectForceSet
-from solvers.rank import wrench_space_basis
-from solvers.status import SolveInfo, SolverOptions, SolveStatus
-
-Array = NDArray[np.float64]
+from solvers.programs.conic import ConicProgram
+from solvers.programs.cvx import solve_cvxpy
+from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.subproblems.contact_system import ContactSystem
+from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
+from solvers.subproblems.rank import wrench_space_basis
 
 
 @dataclass(frozen=True)

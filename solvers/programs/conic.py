@@ -12,12 +12,10 @@ from dataclasses import dataclass
 
 import clarabel
 import numpy as np
-from numpy.typing import NDArray
 
-from solvers.status import SolveInfo, SolverOptions, SolveStatus
-from solvers.template import BlockProgram
-
-Array = NDArray[np.float64]
+from robot_models.arrays import Array
+from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.programs.template import BlockProgram
 
 _CLARABEL_STATUS = {
     "Solved": SolveStatus.OPTIMAL,

@@ -25,18 +25,16 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-from numpy.typing import NDArray
 
-from solvers.capability import WrenchCapability
-from solvers.conic import ConicProgram
-from solvers.contact_system import ContactSystem
-from solvers.cvx import solve_cvxpy
+from robot_models.arrays import Array
 from solvers.errors import SubproblemError
-from solvers.force_set import CvxpyForceSet, DirectForceSet
-from solvers.status import SolveInfo, SolverOptions
-from solvers.task import TaskSet
-
-Array = NDArray[np.float64]
+from solvers.programs.conic import ConicProgram
+from solvers.programs.cvx import solve_cvxpy
+from solvers.programs.status import SolveInfo, SolverOptions
+from solvers.subproblems.capability import WrenchCapability
+from solvers.subproblems.contact_system import ContactSystem
+from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
+from solvers.subproblems.task import TaskSet
 
 ERROR_MODELS = ("socp", "paper")
 
@@ -161,7 +159,7 @@ class TaskError:
         if self._capability is None:
             self._capability = WrenchCapability(self.shape_key, self.options)
         bc = self._capability.along_basis(system)
-        from solvers.capability import worst_status
+        from solvers.subproblems.capability import worst_status
 
         status = worst_status(bc.infos)
         proj = tasks.wrenches @ bc.basis  # (K, r)

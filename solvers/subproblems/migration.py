@@ -20,16 +20,14 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-from numpy.typing import NDArray
 
-from solvers.cvx import solve_cvxpy
+from robot_models.arrays import Array
 from solvers.errors import SubproblemError
-from solvers.qp import QuadraticProgram
-from solvers.reach import FingerReach, ReachRows, assign_cvxpy_reach, cvxpy_reach
-from solvers.status import SolveInfo, SolverOptions
-from solvers.task_error import TaskErrorResult
-
-Array = NDArray[np.float64]
+from solvers.programs.cvx import solve_cvxpy
+from solvers.programs.qp import QuadraticProgram
+from solvers.programs.status import SolveInfo, SolverOptions
+from solvers.subproblems.reach import FingerReach, ReachRows, assign_cvxpy_reach, cvxpy_reach
+from solvers.subproblems.task_error import TaskErrorResult
 
 
 @dataclass(frozen=True)

@@ -20,14 +20,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.conditioning import Conditioning
 from robot_models.contact import PointContact
 from robot_models.hand import Finger
 from solvers.errors import SubproblemError
-
-Array = NDArray[np.float64]
 
 CAPABILITY_KINDS = ("ellipsoid", "torque")
 MIN_AXIS = 1e-3  # smallest ellipsoid semi-axis, as a fraction of f_max

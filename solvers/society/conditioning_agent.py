@@ -33,24 +33,23 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from numpy.typing import NDArray
 
+from robot_models.arrays import Array
 from robot_models.hand import Hand
 from robot_models.surfaces.base import Surface
 from robot_models.transforms import inverse
 from robot_models.workspace import WorkspaceModel
-from solvers.clearance import HandClearance
 from solvers.errors import SubproblemError
-from solvers.grasp_forces import GraspForceOptimization, GraspForces
-from solvers.grasp_model import GraspModel, PlanSettings
-from solvers.hand_prerogative import HandPrerogative
-from solvers.metrics import GraspMetrics, grasp_metrics
-from solvers.object_prerogative import ObjectPrerogative
-from solvers.state import GraspState, Site
-from solvers.task import task_set
-from solvers.task_error import TaskErrorResult
+from solvers.society.clearance import HandClearance
+from solvers.society.grasp_model import GraspModel, PlanSettings
+from solvers.society.hand_prerogative import HandPrerogative
+from solvers.society.object_prerogative import ObjectPrerogative
+from solvers.society.state import GraspState, Site
+from solvers.subproblems.grasp_forces import GraspForceOptimization, GraspForces
+from solvers.subproblems.metrics import GraspMetrics, grasp_metrics
+from solvers.subproblems.task import task_set
+from solvers.subproblems.task_error import TaskErrorResult
 
-Array = NDArray[np.float64]
 PlanStatus = Literal["converged", "stalled", "deadline", "infeasible", "unreachable"]
 Agent = Literal["initial", "object", "hand"]
 

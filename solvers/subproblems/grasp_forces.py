@@ -19,16 +19,15 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from solvers.conic import ConicProgram
-from solvers.contact_system import ContactSystem
-from solvers.cvx import solve_cvxpy
+from robot_models.arrays import Array
 from solvers.errors import SubproblemError
-from solvers.force_set import CvxpyForceSet, DirectForceSet
-from solvers.status import SolveInfo, SolverOptions
-
-Array = NDArray[np.float64]
+from solvers.programs.conic import ConicProgram
+from solvers.programs.cvx import solve_cvxpy
+from solvers.programs.status import SolveInfo, SolverOptions
+from solvers.subproblems.contact_system import ContactSystem
+from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
 
 OBJECTIVES = ("min_internal", "max_margin", "closure")
 

@@ -13,28 +13,27 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.conditioning import Conditioning
 from robot_models.contact import PointContact
 from robot_models.hand import Hand
 from robot_models.surfaces.base import Surface, SurfacePoint
-from solvers.capability import worst_status
-from solvers.contact_system import (
+from solvers.errors import SubproblemError
+from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.subproblems.capability import worst_status
+from solvers.subproblems.contact_system import (
     ContactSystem,
     fingertip_system,
     from_contacts,
     nominal_sigma,
     normal_force_bound,
 )
-from solvers.errors import SubproblemError
-from solvers.grasp_forces import GraspForceOptimization, GraspForces
-from solvers.metrics import GraspMetrics, grasp_metrics
-from solvers.status import SolveInfo, SolverOptions, SolveStatus
-from solvers.task import task_set
-from solvers.task_error import TaskError, TaskErrorResult
-
-Array = NDArray[np.float64]
+from solvers.subproblems.grasp_forces import GraspForceOptimization, GraspForces
+from solvers.subproblems.metrics import GraspMetrics, grasp_metrics
+from solvers.subproblems.task import task_set
+from solvers.subproblems.task_error import TaskError, TaskErrorResult
 
 
 @dataclass(frozen=True)

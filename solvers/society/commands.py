@@ -20,15 +20,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from robot_models.arm import Arm
+from robot_models.arrays import Array
 from robot_models.hand import Hand
 from robot_models.transforms import inverse
 from solvers.errors import SubproblemError
-from solvers.ik import IKResult, arm_ik
-
-Array = NDArray[np.float64]
+from solvers.subproblems.ik import IKResult, arm_ik
 
 # Default mount: the palm's back face on the flange, palm x (toward the object) along the
 # flange z (the tool axis), palm y along flange y; 30 mm from the flange to the palm origin.

@@ -11,12 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-import numpy as np
-from numpy.typing import NDArray
-
+from robot_models.arrays import Array
 from robot_models.surfaces.base import Surface, SurfacePoint
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

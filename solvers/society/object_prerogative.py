@@ -15,16 +15,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from robot_models.arrays import Array
 from robot_models.contact import PointContact
-from solvers.grasp_model import GraspModel
-from solvers.migration import ObjectMigration, residual_jacobians
-from solvers.reach import FingerReach
-from solvers.state import GraspState, Site
-from solvers.task_error import TaskErrorResult
-
-Array = NDArray[np.float64]
+from solvers.society.grasp_model import GraspModel
+from solvers.society.state import GraspState, Site
+from solvers.subproblems.migration import ObjectMigration, residual_jacobians
+from solvers.subproblems.reach import FingerReach
+from solvers.subproblems.task_error import TaskErrorResult
 
 
 @dataclass(frozen=True)

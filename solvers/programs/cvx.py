@@ -8,7 +8,7 @@ import warnings
 
 import cvxpy as cp
 
-from solvers.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
 
 _STATUS = {
     cp.OPTIMAL: SolveStatus.OPTIMAL,

@@ -27,16 +27,15 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from robot_models.arrays import Array
 from robot_models.transforms import skew
-from solvers.cvx import solve_cvxpy
 from solvers.errors import SubproblemError
-from solvers.qp import QuadraticProgram
-from solvers.reach import FingerReach, ReachRows, assign_cvxpy_reach, cvxpy_reach
-from solvers.status import SolveInfo, SolverOptions
-
-Array = NDArray[np.float64]
+from solvers.programs.cvx import solve_cvxpy
+from solvers.programs.qp import QuadraticProgram
+from solvers.programs.status import SolveInfo, SolverOptions
+from solvers.subproblems.reach import FingerReach, ReachRows, assign_cvxpy_reach, cvxpy_reach
 
 
 def fingertip_motion(p_palm: ArrayLike) -> Array:

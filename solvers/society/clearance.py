@@ -12,16 +12,13 @@ from __future__ import annotations
 import coal
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
 
 from robot_models.hand import Hand
 from robot_models.spec import ERD_PREFIX, example_robot_data_dir
 from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
 from robot_models.transforms import inverse
 from solvers.errors import SubproblemError
-from solvers.state import GraspState
-
-Array = NDArray[np.float64]
+from solvers.society.state import GraspState
 
 
 def object_shape(surface: Surface) -> coal.CollisionGeometry:
