@@ -20,8 +20,9 @@ from robot_models.hand import Hand
 from robot_models.spec import parse_spec
 from robot_models.surfaces import Cylinder
 from robot_models.workspace import BuildParameters, load_or_build
-from solvers.society.conditioning_agent import PlanProblem, plan
+from solvers.society.conditioning_agent import plan
 from solvers.society.grasp_model import PlanSettings
+from solvers.society.plan import PlanProblem
 
 LINKS = (0.043, 0.033, 0.025)
 TIP = 0.0095

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-from robot_models.contact import PointContact
 from robot_models.registry import load_arm, load_hand
 from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
 from robot_models.transforms import matrix_to_quaternion, pose_matrix
@@ -22,8 +21,10 @@ from schemas.plan import PlanRequest
 from solvers.programs.status import SolverOptions
 from solvers.society.analysis import Analysis, TaskSpec, analyze_hand, analyze_points
 from solvers.society.commands import DEFAULT_MOUNT, arm_command, finger_command
-from solvers.society.conditioning_agent import Plan, PlanProblem, plan
+from solvers.society.conditioning_agent import plan
+from solvers.society.evaluation import ContactReport, FingerReport
 from solvers.society.grasp_model import PlanSettings
+from solvers.society.plan import GraspPlan, PlanProblem
 from solvers.subproblems.metrics import GraspMetrics
 from solvers.subproblems.task_error import TaskErrorResult
 
@@ -110,35 +111,8 @@ def _metrics_out(e: TaskErrorResult, m: GraspMetrics) -> wire.Metrics:
 
 def analysis_out(a: Analysis, solver: str) -> wire.Analysis:
     e = a.error
-    contacts = []
-    for c in a.contacts:
-        uv = (
-            None
-            if c.point.uv is None
-            else wire.SurfaceCoordinates(u=c.point.uv[0], v=c.point.uv[1])
-        )
-        contacts.append(
-            wire.ContactOut(
-                finger=c.finger,
-                position=[float(x) for x in c.position],
-                normal=[float(x) for x in c.normal],
-                surface=uv,
-                force=[_num(x) for x in c.force],
-                gap=float(c.gap),
-            )
-        )
-    fingers = [
-        wire.FingerOut(
-            name=f.name,
-            joints=f.joints,
-            conditioning=wire.ConditioningOut(
-                weight=f.conditioning.weight,
-                index=f.conditioning.index,
-                singular_values=[float(s) for s in f.conditioning.singular_values],
-            ),
-        )
-        for f in a.fingers
-    ]
+    contacts = [_contact_report_out(c) for c in a.contacts]
+    fingers = [_finger_report_out(f) for f in a.fingers]
     m = a.metrics
     return wire.Analysis(
         status=str(a.status),
@@ -229,56 +203,34 @@ def run_plan(
     return plan_out(plan_id(req), req, result)
 
 
-def _contact_out(state, i: int, force: np.ndarray, hand) -> wire.ContactOut:
-    site = state.sites[i]
-    p, n = state.site_world(i)
-    sp = site.point
-    uv = None if sp.uv is None else wire.SurfaceCoordinates(u=sp.uv[0], v=sp.uv[1])
-    gap = 0.0
-    if hand is not None and state.T_world_palm is not None:
-        f = hand.finger(site.finger)
-        T = state.T_world_palm
-        tip = T[:3, :3] @ f.fingertip(state.joints[site.finger]) + T[:3, 3]
-        gap = float(state.surface.signed_distance(state.surface.to_object(tip)) - f.tip_radius)
+def _contact_report_out(c: ContactReport) -> wire.ContactOut:
+    uv = None if c.point.uv is None else wire.SurfaceCoordinates(u=c.point.uv[0], v=c.point.uv[1])
     return wire.ContactOut(
-        finger=site.finger,
-        position=[float(x) for x in p],
-        normal=[float(x) for x in n],
+        finger=c.finger,
+        position=[float(x) for x in c.position],
+        normal=[float(x) for x in c.normal],
         surface=uv,
-        force=[_num(x) for x in force],
-        gap=gap,
+        force=[_num(x) for x in c.force],
+        gap=float(c.gap),
     )
 
 
-def plan_out(pid: str, req: PlanRequest, result: Plan) -> wire_plan.Plan:
+def _finger_report_out(f: FingerReport) -> wire.FingerOut:
+    return wire.FingerOut(
+        name=f.name,
+        joints=f.joints,
+        conditioning=wire.ConditioningOut(
+            weight=f.conditioning.weight,
+            index=f.conditioning.index,
+            singular_values=[float(s) for s in f.conditioning.singular_values],
+        ),
+    )
+
+
+def plan_out(pid: str, req: PlanRequest, result: GraspPlan) -> wire_plan.Plan:
     state = result.state
-    R = state.surface.pose[:3, :3]
-    hand = load_hand(req.hand) if req.hand is not None else None
-    contacts = []
-    for i in range(len(state.sites)):
-        # Forces: contact coordinates -> object frame -> world.
-        c = PointContact(state.sites[i].point, req.friction, 1.0)
-        F = R @ (c.force_frame @ result.forces.forces[i])
-        contacts.append(_contact_out(state, i, F, hand))
-    fingers = []
-    if hand is not None:
-        # Every finger: those holding a site first, then the idle ones where they are parked.
-        held = [s.finger for s in state.sites]
-        for name in held + [n for n in hand.finger_names if n not in held]:
-            f = hand.finger(name)
-            q = state.joints.get(name, f.nominal)
-            cond = f.conditioning(q)
-            fingers.append(
-                wire.FingerOut(
-                    name=name,
-                    joints=hand.finger_joints(name, q),
-                    conditioning=wire.ConditioningOut(
-                        weight=cond.weight,
-                        index=cond.index,
-                        singular_values=[float(s) for s in cond.singular_values],
-                    ),
-                )
-            )
+    contacts = [_contact_report_out(c) for c in result.evaluation.contacts]
+    fingers = [_finger_report_out(f) for f in result.evaluation.fingers]
     e, m = result.error, result.metrics
     traj = [
         wire_plan.TrajectoryStep(

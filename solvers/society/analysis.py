@@ -16,24 +16,36 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robot_models.arrays import Array
-from robot_models.conditioning import Conditioning
 from robot_models.contact import PointContact
 from robot_models.hand import Hand
-from robot_models.surfaces.base import Surface, SurfacePoint
+from robot_models.surfaces.base import Surface
 from solvers.errors import SubproblemError
-from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
-from solvers.subproblems.capability import worst_status
+from solvers.programs.status import SolverOptions, SolveStatus
+from solvers.society.evaluation import (
+    ContactReport,
+    FingerReport,
+    HandPlacement,
+    evaluate,
+    object_task,
+)
 from solvers.subproblems.contact_system import (
     ContactSystem,
     fingertip_system,
-    from_contacts,
     nominal_sigma,
-    normal_force_bound,
+    object_only_system,
 )
-from solvers.subproblems.grasp_forces import GraspForceOptimization, GraspForces
-from solvers.subproblems.metrics import GraspMetrics, grasp_metrics
-from solvers.subproblems.task import task_set
-from solvers.subproblems.task_error import TaskError, TaskErrorResult
+from solvers.subproblems.grasp_forces import GraspForces
+from solvers.subproblems.metrics import GraspMetrics
+from solvers.subproblems.task_error import TaskErrorResult
+
+__all__ = [
+    "Analysis",
+    "ContactReport",
+    "FingerReport",
+    "TaskSpec",
+    "analyze_hand",
+    "analyze_points",
+]
 
 
 @dataclass(frozen=True)
@@ -44,24 +56,6 @@ class TaskSpec:
     anticipated: Array
     frame: str = "object"
     torque_scale: float | None = None
-
-
-@dataclass(frozen=True)
-class ContactReport:
-    finger: str | None
-    point: SurfacePoint  # object frame
-    position: Array  # world [m]
-    normal: Array  # world, outward
-    force: Array  # world [N], applied by the finger to the object (NaN when unbalanced)
-    gap: float  # [m] fingertip sphere to surface (0 for point contacts); < 0: penetrating
-
-
-@dataclass(frozen=True)
-class FingerReport:
-    name: str
-    joints: dict[str, float]
-    conditioning: Conditioning
-    tip_position: Array  # world [m]
 
 
 @dataclass(frozen=True)
@@ -92,10 +86,8 @@ def analyze_points(
         raise SubproblemError("contact points must be an (n, 3) array with n >= 1")
     L = _torque_scale(surface, task)
     contacts = [PointContact(surface.project_world(x), friction, L) for x in P]
-    A = np.stack([normal_force_bound(force_limit) for _ in contacts])
-    system = from_contacts(contacts, "ellipsoid", A=A)
-    reports_in = [(None, c, 0.0) for c in contacts]
-    return _evaluate(surface, system, reports_in, (), task, options, error_model)
+    system = object_only_system(contacts, force_limit)
+    return _analysis(surface, contacts, [None] * len(contacts), system, task, options, error_model)
 
 
 def analyze_hand(
@@ -120,19 +112,11 @@ def analyze_hand(
     q_full = hand.configuration(joints)
     L = _torque_scale(surface, task)
     R_object_palm = surface.pose[:3, :3].T @ T[:3, :3]
-    contacts, qs, reports_in, finger_reports = [], [], [], []
-    for name in fingers:
-        f = hand.finger(name)
-        q = q_full[f.chain.q_indices]
-        tip_world = T[:3, :3] @ f.fingertip(q) + T[:3, 3]
-        c = PointContact(surface.project_world(tip_world), friction, L)
-        contacts.append(c)
-        qs.append(q)
-        gap = surface.signed_distance(surface.to_object(tip_world)) - f.tip_radius
-        reports_in.append((name, c, gap))
-        finger_reports.append(
-            FingerReport(name, hand.finger_joints(name, q), f.conditioning(q), tip_world)
-        )
+    placement = HandPlacement(hand, T, {n: q_full[hand.finger(n).chain.q_indices] for n in fingers})
+    contacts = [
+        PointContact(surface.project_world(placement.tip_world(n)), friction, L) for n in fingers
+    ]
+    qs = [placement.q(n) for n in fingers]
     fs = [hand.finger(n) for n in fingers]
     system = fingertip_system(
         contacts,
@@ -143,58 +127,39 @@ def analyze_hand(
         [nominal_sigma(f) for f in fs],
         capability,
     )
-    return _evaluate(surface, system, reports_in, tuple(finger_reports), task, options, error_model)
+    return _analysis(
+        surface, contacts, list(fingers), system, task, options, error_model, placement, fingers
+    )
 
 
 def _torque_scale(surface: Surface, task: TaskSpec) -> float:
     return float(task.torque_scale) if task.torque_scale else surface.bounding_radius
 
 
-def _evaluate(
+def _analysis(
     surface: Surface,
+    contacts: Sequence[PointContact],
+    holders: Sequence[str | None],
     system: ContactSystem,
-    reports_in: Sequence[tuple[str | None, PointContact, float]],
-    fingers: tuple[FingerReport, ...],
     task: TaskSpec,
     options: SolverOptions | None,
     error_model: str,
+    hand: HandPlacement | None = None,
+    report_fingers: Sequence[str] = (),
 ) -> Analysis:
     t0 = time.perf_counter()
-    R_world_object = surface.pose[:3, :3]
-    world = task.frame == "world"
-    if task.frame not in ("object", "world"):
-        raise SubproblemError(f"task frame must be 'object' or 'world', got {task.frame!r}")
-    R_ow = R_world_object.T if world else None
-    tasks = task_set(task.stability, task.anticipated, R_object_world=R_ow)
-    load = np.asarray(task.anticipated, float)
-    if world:
-        load = np.concatenate([R_world_object.T @ load[:3], R_world_object.T @ load[3:]])
-    err = TaskError(system.shape_key, tasks.size, options, model=error_model).solve(system, tasks)
-    metrics = grasp_metrics(system, options=options)
-    forces = GraspForceOptimization(system.shape_key, "min_internal", options).solve(system, load)
-    reports = []
-    for (name, c, gap), f in zip(reports_in, forces.forces, strict=True):
-        F_obj = c.force_frame @ f
-        reports.append(
-            ContactReport(
-                finger=name,
-                point=c.point,
-                position=surface.to_world(c.point.position),
-                normal=R_world_object @ c.point.normal,
-                force=R_world_object @ F_obj,
-                gap=gap,
-            )
-        )
-    infos: list[SolveInfo] = [err.info, forces.info]
-    status = worst_status([err.info])
+    goal = object_task(task.stability, task.anticipated, task.frame, surface.pose[:3, :3])
+    ev = evaluate(
+        surface, contacts, holders, system, goal, options, error_model, hand, report_fingers
+    )
     return Analysis(
-        status=status,
-        error=err,
-        metrics=metrics,
-        forces=forces,
-        contacts=tuple(reports),
-        fingers=fingers,
-        solves=len(infos) + 1,
-        solve_time_s=sum(i.solve_time_s for i in infos),
+        status=ev.status,
+        error=ev.error,
+        metrics=ev.metrics,
+        forces=ev.forces,
+        contacts=ev.contacts,
+        fingers=ev.fingers,
+        solves=len(ev.infos) + 1,
+        solve_time_s=sum(i.solve_time_s for i in ev.infos),
         total_time_s=time.perf_counter() - t0,
     )

@@ -91,3 +91,14 @@ class HandClearance:
     def minimum(self, state: GraspState) -> float:
         c = self.clearances(state)
         return min(c.values()) if c else np.inf
+
+
+_CLEARANCE: dict[str, HandClearance] = {}
+
+
+def hand_clearance(hand: Hand) -> HandClearance:
+    """The hand's clearance model, built once per hand (URDF content and name) per process."""
+    key = hand.digest + hand.name
+    if key not in _CLEARANCE:
+        _CLEARANCE[key] = HandClearance(hand)
+    return _CLEARANCE[key]

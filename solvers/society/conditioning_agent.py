@@ -11,148 +11,27 @@ the task error until none does. The agents talk only through the shared state.
 Ends: ``converged`` (both satisfied), ``stalled`` (``max_iterations`` used),
 ``deadline`` (``deadline_s`` passed), ``unreachable`` (the fingers cannot reach the initial
 sites), ``infeasible`` (the task error cannot be evaluated). Deterministic: no step draws
-random numbers, so a request gives the same plan every time.
-
-Automatic initial state (when the request gives none): without a hand, n sites spread
-evenly around the object's equator (its xy plane). With a hand and no hand pose, the palm
-faces the object's -x side (palm x along the object's x, toward its centre; an arm whose
-base lies on that side, as in the examples, reaches it), the object's z axis across the
-fingers (palm y), and the object's centre sits beyond the fingers' mean nominal fingertip
-by ``initial_depth`` times (the object's extent + the fingertip radius + the virtual
-margin): at 1 (the default) the fingertips start just off its near side, at 0 the object's
-centre is at their mean, so they start around it. Each site is then the surface point
-nearest its finger's nominal fingertip; if a finger cannot reach its site, the hand is
-brought closer in 5 mm steps (up to 4 cm).
+random numbers, so a request gives the same plan every time. The starting state is
+synthesized by ``initial_state``; the final one is evaluated by ``evaluation.evaluate``.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Literal
+from collections.abc import Sequence
 
 import numpy as np
 
-from robot_models.arrays import Array
-from robot_models.hand import Hand
-from robot_models.surfaces.base import Surface
-from robot_models.transforms import inverse
-from robot_models.workspace import WorkspaceModel
 from solvers.errors import SubproblemError
-from solvers.society.clearance import HandClearance
-from solvers.society.grasp_model import GraspModel, PlanSettings
+from solvers.society.clearance import hand_clearance
+from solvers.society.evaluation import HandPlacement, evaluate, object_task
+from solvers.society.grasp_model import GraspModel
 from solvers.society.hand_prerogative import HandPrerogative
+from solvers.society.initial_state import initial_state, reach_initial_sites
 from solvers.society.object_prerogative import ObjectPrerogative
-from solvers.society.state import GraspState, Site
-from solvers.subproblems.grasp_forces import GraspForceOptimization, GraspForces
-from solvers.subproblems.metrics import GraspMetrics, grasp_metrics
-from solvers.subproblems.task import task_set
+from solvers.society.plan import Agent, GraspPlan, PlanProblem, PlanStatus, TrajectoryStep
+from solvers.society.state import GraspState
 from solvers.subproblems.task_error import TaskErrorResult
-
-PlanStatus = Literal["converged", "stalled", "deadline", "infeasible", "unreachable"]
-Agent = Literal["initial", "object", "hand"]
-
-
-@dataclass(frozen=True)
-class PlanProblem:
-    surface: Surface
-    fingers: tuple[str, ...]  # site names: finger names, or labels without a hand
-    stability: Array
-    anticipated: Array
-    task_frame: str = "object"
-    hand: Hand | None = None
-    workspaces: Mapping[str, WorkspaceModel] = field(default_factory=dict)
-    fixed: frozenset[str] = frozenset()
-    settings: PlanSettings = field(default_factory=PlanSettings)
-    hand_pose: Array | None = None  # T_world_palm
-    initial_uv: Mapping[str, tuple[float, float]] = field(default_factory=dict)
-    initial_points: Mapping[str, Array] = field(default_factory=dict)  # world
-    max_iterations: int = 300
-    deadline_s: float = 10.0
-    hand_method: str = "virtual"
-    initial_depth: float = 1.0  # automatic hand pose: 1 fingertips off the near side, 0 around
-
-
-@dataclass(frozen=True)
-class TrajectoryStep:
-    iteration: int
-    agent: Agent
-    task_error: float
-    T_world_palm: Array | None
-    sites: Array  # (n, 3) world
-    conditioning: dict[str, tuple[float, float]]  # finger -> (weight, index)
-
-
-@dataclass(frozen=True)
-class Plan:
-    status: PlanStatus
-    state: GraspState
-    error: TaskErrorResult
-    metrics: GraspMetrics
-    forces: GraspForces
-    trajectory: tuple[TrajectoryStep, ...]
-    clearance: dict[str, float]
-    iterations: int
-    solves: int
-    solve_time_s: float
-    total_time_s: float
-    message: str = ""
-
-
-_CLEARANCE: dict[str, HandClearance] = {}
-
-
-def hand_clearance(hand: Hand) -> HandClearance:
-    key = hand.digest + hand.name
-    if key not in _CLEARANCE:
-        _CLEARANCE[key] = HandClearance(hand)
-    return _CLEARANCE[key]
-
-
-def _auto_hand_pose(problem: PlanProblem, approach: float = 0.0) -> Array:
-    hand, surface = problem.hand, problem.surface
-    assert hand is not None
-    tips = np.array([hand.finger(f).fingertip(hand.finger(f).nominal) for f in problem.fingers])
-    mean = tips.mean(axis=0)
-    near = surface.project(np.array([-10 * surface.bounding_radius, 0.0, 0.0]))
-    extent = -float(near.position[0])  # the object's reach along its -x axis
-    r = max(hand.finger(f).tip_radius for f in problem.fingers)
-    depth = problem.initial_depth * (extent + r + problem.settings.virtual_margin)
-    c = mean + np.array([depth - approach, 0.0, 0.0])
-    T_palm_obj = np.eye(4)
-    # object x -> palm x (the palm faces the object's -x side), object z -> palm y.
-    T_palm_obj[:3, :3] = np.column_stack([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
-    T_palm_obj[:3, 3] = c
-    return np.asarray(surface.pose @ inverse(T_palm_obj))
-
-
-def initial_state(problem: PlanProblem, approach: float = 0.0) -> GraspState:
-    """The starting state; ``approach`` [m] brings an automatic hand pose that much closer."""
-    s = problem.surface
-    n = len(problem.fingers)
-    sites = []
-    T = None
-    if problem.hand is not None:
-        T = (
-            problem.hand_pose
-            if problem.hand_pose is not None
-            else _auto_hand_pose(problem, approach)
-        )
-    for k, name in enumerate(problem.fingers):
-        if name in problem.initial_uv:
-            sp = s.point_at(*problem.initial_uv[name])
-        elif name in problem.initial_points:
-            sp = s.project_world(problem.initial_points[name])
-        elif problem.hand is not None and T is not None:
-            f = problem.hand.finger(name)
-            tip = T[:3, :3] @ f.fingertip(f.nominal) + T[:3, 3]
-            sp = s.project_world(tip)
-        else:
-            a = 2 * np.pi * k / n
-            sp = s.project(2 * s.bounding_radius * np.array([np.cos(a), np.sin(a), 0.0]))
-        sites.append(Site(name, sp, name in problem.fixed))
-    return GraspState(s, tuple(sites), T, {})
 
 
 class ConditioningAgent:
@@ -170,14 +49,12 @@ class ConditioningAgent:
                 if f not in problem.workspaces:
                     raise SubproblemError(f"no workspace model for finger {f!r}")
         self.problem = problem
-        R_ow = problem.surface.pose[:3, :3].T if problem.task_frame == "world" else None
-        self.tasks = task_set(problem.stability, problem.anticipated, R_object_world=R_ow)
-        load = np.asarray(problem.anticipated, float)
-        if R_ow is not None:
-            load = np.concatenate([R_ow @ load[:3], R_ow @ load[3:]])
-        self.load = load
+        self.task = object_task(
+            problem.stability, problem.anticipated, problem.task_frame, problem.surface.pose[:3, :3]
+        )
+        self.tasks, self.load = self.task.tasks, self.task.load
         self.model = GraspModel(
-            problem.hand, dict(problem.workspaces), self.tasks, load, problem.settings
+            problem.hand, dict(problem.workspaces), self.tasks, self.load, problem.settings
         )
         self.clearance = hand_clearance(problem.hand) if problem.hand is not None else None
         self._floor = 0.0  # the least clearance allowed for the next state
@@ -197,17 +74,19 @@ class ConditioningAgent:
         T = None if state.T_world_palm is None else state.T_world_palm.copy()
         return TrajectoryStep(it, agent, err, T, sites, cond)
 
-    def run(self) -> Plan:
+    def run(self) -> GraspPlan:
         t0 = time.perf_counter()
         p = self.problem
         model = self.model
         state = initial_state(p)
         if p.hand is not None:
-            started = self._start()
+            started = reach_initial_sites(p, model, self.clearance)
             if started is None:
-                assert state.T_world_palm is not None
+                T = state.T_world_palm
+                if T is None:
+                    raise SubproblemError("a hand plan needs a hand pose")
                 nominal = {name: f.nominal for name, f in p.hand.fingers.items()}
-                stuck = state.with_hand(state.T_world_palm, nominal)
+                stuck = state.with_hand(T, nominal)
                 return self._finish(
                     "unreachable",
                     stuck,
@@ -258,57 +137,14 @@ class ConditioningAgent:
                 # The task no longer cares: the hand takes its own prerogative, better
                 # conditioning, as long as the task error does not grow.
                 move = hand.condition_step(state, max_error=err.error)
-            if not move.accepted:
+            if not move.accepted or move.error is None:
                 status = "converged"
                 break
             state = move.state
-            assert move.error is not None
             err = move.error
             self._update_floor(state)
             traj.append(self._record(it, "hand", state, err.error))
         return self._finish(status, state, err, traj, it, t0)
-
-    def _start(self) -> GraspState | None:
-        """The initial state with every finger on its site; an automatic hand pose is moved
-        closer in 5 mm steps (up to 4 cm) until all fingers reach. Idle fingers (holding no
-        site) are parked in whichever of nominal, fully extended, fully flexed (each also with
-        the first joint at either limit) keeps them farthest from the object."""
-        p = self.problem
-        assert p.hand is not None
-        offsets = [0.0] if p.hand_pose is not None else [0.005 * k for k in range(9)]
-        for off in offsets:
-            state = initial_state(p, off)
-            assert state.T_world_palm is not None
-            solved = self.model.solve_fingers(state, state.T_world_palm)
-            if solved is not None:
-                return self._park_idle(state.with_hand(state.T_world_palm, solved[0]))
-        return None
-
-    def _park_idle(self, state: GraspState) -> GraspState:
-        p = self.problem
-        assert p.hand is not None and state.T_world_palm is not None
-        joints = dict(state.joints)
-        for name, f in p.hand.fingers.items():
-            if name in joints:
-                continue
-            best, best_c = f.nominal, -np.inf
-            candidates = [f.nominal, f.lower, f.upper, 0.5 * (f.lower + f.nominal)]
-            for a in (f.lower[0], f.upper[0]):  # the first joint (abduction) at its limits
-                for rest in (f.lower, f.nominal, f.upper):
-                    q = rest.copy()
-                    q[0] = a
-                    candidates.append(q)
-            for q in candidates:
-                trial = state.with_hand(state.T_world_palm, {**joints, name: q})
-                c = (
-                    self.clearance.clearances(trial).get(name, np.inf)
-                    if self.clearance is not None
-                    else 0.0
-                )
-                if c > best_c:
-                    best, best_c = q, c
-            joints[name] = np.array(best, dtype=float)
-        return state.with_hand(state.T_world_palm, joints)
 
     def _update_floor(self, state: GraspState) -> None:
         if self.clearance is not None:
@@ -323,23 +159,37 @@ class ConditioningAgent:
         it: int,
         t0: float,
         message: str = "",
-    ) -> Plan:
-        model = self.model
-        system = model.system(state)
-        metrics = grasp_metrics(system, options=model.settings.options)
-        forces = GraspForceOptimization(
-            system.shape_key, "min_internal", model.settings.options
-        ).solve(system, self.load)
-        model.counter.add(forces.info)
+    ) -> GraspPlan:
+        """The final state evaluated: metrics, grasp forces, contact and finger reports."""
+        model, hand = self.model, self.problem.hand
+        placement = None
+        report: list[str] = []
+        if hand is not None and state.T_world_palm is not None:
+            placement = HandPlacement(hand, state.T_world_palm, state.joints)
+            # Every finger: those holding a site first, then the idle ones where they are parked.
+            held = [s.finger for s in state.sites]
+            report = held + [n for n in hand.finger_names if n not in held]
+        contacts = model.contacts(state)
+        ev = evaluate(
+            state.surface,
+            contacts,
+            [s.finger for s in state.sites],
+            model.system(state, contacts),
+            self.task,
+            model.settings.options,
+            model.settings.error_model,
+            placement,
+            report,
+            error=err,
+        )
+        model.counter.add(ev.forces.info)
         clearance = (
             self.clearance.clearances(state) if self.clearance is not None and state.joints else {}
         )
-        return Plan(
+        return GraspPlan(
             status,
             state,
-            err,
-            metrics,
-            forces,
+            ev,
             tuple(traj),
             clearance,
             it,
@@ -350,6 +200,6 @@ class ConditioningAgent:
         )
 
 
-def plan(problem: PlanProblem) -> Plan:
+def plan(problem: PlanProblem) -> GraspPlan:
     """Synthesize contact and hand positions for the problem (the public entry point)."""
     return ConditioningAgent(problem).run()
