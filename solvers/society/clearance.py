@@ -59,7 +59,8 @@ class HandClearance:
 
     def clearances(self, state: GraspState) -> dict[str, float]:
         """Per group, the least distance [m] from its geometry to the object (< 0: inside)."""
-        assert state.T_world_palm is not None
+        if state.T_world_palm is None:
+            raise SubproblemError("clearance needs the hand pose")
         hand = self.hand
         q = hand.q_nominal.copy()
         for finger, qf in state.joints.items():

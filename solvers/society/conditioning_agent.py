@@ -105,7 +105,12 @@ class ConditioningAgent:
                 "infeasible", state, err, traj, 0, t0, f"task error solve: {err.info.status}"
             )
         obj = ObjectPrerogative(model)
-        hand = HandPrerogative(model, self._clear, method=p.hand_method) if p.hand else None
+        sites = model.hand_sites
+        hand = (
+            HandPrerogative(model, sites, self._clear, method=p.hand_method)
+            if sites is not None
+            else None
+        )
         object_done = False
         status: PlanStatus = "stalled"
         it = 0

@@ -1,33 +1,24 @@
-"""What the prerogatives share to evaluate a state: the hand and its workspace models, the
-task set and load, the plan settings, and the subproblems, built once per problem shape.
-
-It turns a GraspState into a ContactSystem (capability sets from the fingers' weighted PCAs
-at their joints, or the unit-normal bound without a hand), evaluates the task error, and
-re-solves the fingers onto the sites with the differential IK seeded from the workspace
-model. It counts every solve and the time spent inside the solvers.
+"""What the prerogatives share to evaluate a state: the task set and load, the plan settings,
+the way the sites are held (``holding``: free sites, or a hand's fingertips) and the task-error
+subproblem, built once per problem shape. It turns a GraspState into a ContactSystem and
+evaluates the task error (retrying a numerical fault with the fallback solver). It counts
+every solve and the time spent inside the solvers.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-
-import numpy as np
 
 from robot_models.arrays import Array
 from robot_models.contact import PointContact
 from robot_models.hand import Hand
-from robot_models.transforms import inverse
 from robot_models.workspace import WorkspaceModel
-from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.programs.status import SolverOptions, SolveStatus
+from solvers.society.counter import SolveCounter
+from solvers.society.holding import FreeSites, HandSites, Holding
 from solvers.society.state import GraspState
-from solvers.subproblems.contact_system import (
-    ContactSystem,
-    fingertip_system,
-    from_contacts,
-    nominal_sigma,
-    normal_force_bound,
-)
-from solvers.subproblems.ik import DifferentialIK, IKResult, finger_ik
+from solvers.subproblems.contact_system import ContactSystem
 from solvers.subproblems.task import TaskSet
 from solvers.subproblems.task_error import TaskError, TaskErrorResult
 
@@ -51,65 +42,47 @@ class PlanSettings:
     )
 
 
-@dataclass
-class SolveCounter:
-    solves: int = 0
-    solve_time_s: float = 0.0
-
-    def add(self, info: SolveInfo) -> None:
-        self.solves += 1
-        self.solve_time_s += info.solve_time_s
-
-
 class GraspModel:
     def __init__(
         self,
         hand: Hand | None,
-        workspaces: dict[str, WorkspaceModel],
+        workspaces: Mapping[str, WorkspaceModel],
         tasks: TaskSet,
         load: Array,
         settings: PlanSettings,
     ) -> None:
-        self.hand = hand
-        self.workspaces = workspaces
         self.tasks = tasks
         self.load = load
         self.settings = settings
         self.counter = SolveCounter()
         self.fallbacks = 0  # task-error solves retried with the fallback solver
         self._task_error: dict[tuple[object, ...], TaskError] = {}
-        self._ik: dict[int, DifferentialIK] = {}
-        self._sigma_ref: dict[str, float] = {}
+        self.hand_sites: HandSites | None = None
+        self.holding: Holding
+        if hand is None:
+            self.holding = FreeSites(settings.force_limit)
+        else:
+            self.hand_sites = HandSites(
+                hand,
+                workspaces,
+                hand.spec.force_limit,
+                settings.capability,
+                settings.virtual_margin,
+                settings.qp_options,
+                self.counter,
+            )
+            self.holding = self.hand_sites
 
     # --- contacts and their system ------------------------------------------------------
     def contacts(self, state: GraspState) -> list[PointContact]:
         L, mu = self.settings.torque_scale, self.settings.friction
         return [PointContact(s.point, mu, L) for s in state.sites]
 
-    def sigma_ref(self, finger: str) -> float:
-        """The finger's largest singular value at nominal: the capability ellipsoid's scale."""
-        if finger not in self._sigma_ref:
-            assert self.hand is not None
-            self._sigma_ref[finger] = nominal_sigma(self.hand.finger(finger))
-        return self._sigma_ref[finger]
-
     def system(
         self, state: GraspState, contacts: list[PointContact] | None = None
     ) -> ContactSystem:
-        contacts = contacts if contacts is not None else self.contacts(state)
-        if self.hand is None or state.T_world_palm is None:
-            A = np.stack([normal_force_bound(self.settings.force_limit) for _ in contacts])
-            return from_contacts(contacts, "ellipsoid", A=A)
-        R_object_palm = state.surface.pose[:3, :3].T @ state.T_world_palm[:3, :3]
-        names = [s.finger for s in state.sites]
-        return fingertip_system(
-            contacts,
-            [self.hand.finger(n) for n in names],
-            [state.joints[n] for n in names],
-            R_object_palm,
-            self.hand.spec.force_limit,
-            [self.sigma_ref(n) for n in names],
-            self.settings.capability,
+        return self.holding.system(
+            state, contacts if contacts is not None else self.contacts(state)
         )
 
     def error(self, state: GraspState) -> TaskErrorResult:
@@ -138,72 +111,3 @@ class GraspModel:
             ):
                 return again
         return res
-
-    # --- fingers onto their sites -------------------------------------------------------
-    def tip_target(self, state: GraspState, i: int, T_world_palm: Array) -> Array:
-        """Palm-frame fingertip-centre target of site i: the site pushed out along its
-        normal by the fingertip radius plus the virtual-object margin."""
-        assert self.hand is not None
-        p, n = state.site_world(i)
-        r = self.hand.finger(state.sites[i].finger).tip_radius + self.settings.virtual_margin
-        x = p + r * n
-        return inverse(T_world_palm)[:3, :3] @ x + inverse(T_world_palm)[:3, 3]
-
-    def solve_finger(self, finger: str, target: Array, current: Array | None) -> IKResult:
-        """IK from the workspace model's best configuration for the target's bin (falling back
-        to the current joints); the seed is already best-conditioned for the bin."""
-        assert self.hand is not None
-        f = self.hand.finger(finger)
-        if f.dof not in self._ik:
-            self._ik[f.dof] = DifferentialIK(f.dof, 3, self.settings.qp_options)
-        ik = self._ik[f.dof]
-        seeds = []
-        ws = self.workspaces.get(finger)
-        if ws is not None:
-            s = ws.seed(target)
-            if s is not None:
-                seeds.append(s)
-        if current is not None:
-            seeds.append(current)
-        if not seeds:
-            seeds.append(f.nominal)
-        best: IKResult | None = None
-        for seed in seeds:
-            res = finger_ik(
-                f, target, q0=seed, condition=False, solver=ik, tol=1e-7, max_iterations=50
-            )
-            self.counter.solves += res.iterations
-            self.counter.solve_time_s += res.info.solve_time_s * res.iterations
-            if res.converged:
-                return res
-            if best is None or res.position_error < best.position_error:
-                best = res
-        assert best is not None
-        return best
-
-    def solve_fingers(
-        self,
-        state: GraspState,
-        T_world_palm: Array,
-    ) -> tuple[dict[str, Array], float] | None:
-        """Joints putting every finger on its site from hand pose T_world_palm, or None when
-        some finger cannot reach; also the largest tip error [m]."""
-        joints = dict(state.joints)  # idle fingers (holding no site) keep their joints
-        worst = 0.0
-        for i, site in enumerate(state.sites):
-            target = self.tip_target(state, i, T_world_palm)
-            res = self.solve_finger(site.finger, target, state.joints.get(site.finger))
-            if not res.converged:
-                return None
-            joints[site.finger] = res.q
-            worst = max(worst, res.position_error)
-        return joints, worst
-
-    def log_conditioning(self, state: GraspState) -> float:
-        """sum_i log(max(index_i, tiny)) of the fingers holding sites (the hand's measure)."""
-        assert self.hand is not None
-        total = 0.0
-        for site in state.sites:
-            idx = self.hand.finger(site.finger).conditioning(state.joints[site.finger]).index
-            total += float(np.log(max(idx, 1e-300)))
-        return total

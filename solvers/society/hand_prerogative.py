@@ -19,14 +19,16 @@ import numpy as np
 
 from robot_models.arrays import Array
 from robot_models.transforms import twist_exp
+from solvers.errors import SubproblemError
 from solvers.society.grasp_model import GraspModel
+from solvers.society.holding import HandSites
 from solvers.society.state import GraspState
 from solvers.subproblems.hand_step import (
     HandStep,
     conditioning_model,
     fingertip_motion,
     task_model,
-    virtual_displacements,
+    virtual_displacement_search,
 )
 from solvers.subproblems.reach import FingerReach
 from solvers.subproblems.task_error import TaskErrorResult
@@ -45,6 +47,7 @@ class HandPrerogative:
     def __init__(
         self,
         model: GraspModel,
+        sites: HandSites,
         clear: Clearance | None = None,
         trust_v: float = 0.004,
         trust_w: float = 0.05,
@@ -53,6 +56,7 @@ class HandPrerogative:
         min_gain: float = 1e-3,
     ) -> None:
         self.model = model
+        self.sites = sites
         self.clear = clear or (lambda s: True)
         self.trust_v, self.trust_w = trust_v, trust_w
         self.step_v, self.step_w = trust_v / 2, trust_w / 2
@@ -62,22 +66,18 @@ class HandPrerogative:
         self._qp: dict[tuple[int, ...], HandStep] = {}
 
     def _move(self, state: GraspState, xi: Array) -> GraspState | None:
-        assert state.T_world_palm is not None
-        T = state.T_world_palm @ twist_exp(xi)
-        solved = self.model.solve_fingers(state, T)
-        if solved is None:
-            return None
-        moved = state.with_hand(T, solved[0])
-        return moved if self.clear(moved) else None
+        if state.T_world_palm is None:
+            raise SubproblemError("the hand prerogative moves a hand pose")
+        moved = self.sites.follow(state, state.T_world_palm @ twist_exp(xi))
+        return moved if moved is not None and self.clear(moved) else None
 
     # --- before the object is satisfied: conditioning -----------------------------------
     def _fields(self, state: GraspState) -> tuple[Array, Array, Array]:
-        model = self.model
-        assert model.hand is not None
+        hand = self.sites.hand
         pts, vals, grads = [], [], []
         for site in state.sites:
-            tip = model.hand.finger(site.finger).fingertip(state.joints[site.finger])
-            ws = model.workspaces[site.finger]
+            tip = hand.finger(site.finger).fingertip(state.joints[site.finger])
+            ws = self.sites.workspaces[site.finger]
             pts.append(tip)
             vals.append(float(ws.field(tip)[0]))
             grads.append(ws.gradient(tip)[0])
@@ -92,12 +92,11 @@ class HandPrerogative:
         """One move up the fields; with ``max_error`` only one that keeps the task error
         at or below it (the move's error is then returned too)."""
         model = self.model
-        assert model.hand is not None
         pts, vals, grads = self._fields(state)
         before = float(np.sum(np.log(np.maximum(vals, 1e-300))))
         reach = []
         for site, p in zip(state.sites, pts, strict=True):
-            f = model.hand.finger(site.finger)
+            f = self.sites.hand.finger(site.finger)
             q = state.joints[site.finger]
             reach.append(FingerReach(f.jacobian(q), q, f.lower, f.upper, fingertip_motion(p)))
         dofs = tuple(r.dof for r in reach)
@@ -126,21 +125,26 @@ class HandPrerogative:
     def task_step(self, state: GraspState, current: TaskErrorResult) -> HandMove:
         if self.method == "qp":
             return self._task_step_qp(state, current)
+        tried: dict[bytes, tuple[GraspState, TaskErrorResult]] = {}
+
+        def task_error(xi: Array) -> float:
+            moved = self._move(state, xi)
+            if moved is None:
+                return np.inf
+            err = self.model.error(moved)
+            if not err.info.status.usable:
+                return np.inf
+            tried[xi.tobytes()] = (moved, err)
+            return err.error
+
         while self.step_v >= self.min_trust_v:
-            best: tuple[GraspState, TaskErrorResult] | None = None
-            for xi in virtual_displacements(self.step_v, self.step_w):
-                moved = self._move(state, xi)
-                if moved is None:
-                    continue
-                err = self.model.error(moved)
-                if (
-                    err.info.status.usable
-                    and err.error < current.error * (1 - self.min_gain)
-                    and (best is None or err.error < best[1].error)
-                ):
-                    best = (moved, err)
-            if best is not None:
-                return HandMove(best[0], best[1], True)
+            # Only a displacement lowering the error by min_gain of itself counts.
+            xi, _ = virtual_displacement_search(
+                task_error, current.error * (1 - self.min_gain), self.step_v, self.step_w
+            )
+            if xi is not None:
+                moved, err = tried[xi.tobytes()]
+                return HandMove(moved, err, True)
             self.step_v, self.step_w = self.step_v / 2, self.step_w / 2
         return HandMove(state, current, False)
 
@@ -158,10 +162,9 @@ class HandPrerogative:
             cols.append((self.model.error(moved).residuals.reshape(-1) - E0) / h[k])
         H, g = task_model(E0, np.array(cols).T)
         model = self.model
-        assert model.hand is not None
         reach = []
         for site in state.sites:
-            f = model.hand.finger(site.finger)
+            f = self.sites.hand.finger(site.finger)
             q = state.joints[site.finger]
             reach.append(
                 FingerReach(f.jacobian(q), q, f.lower, f.upper, fingertip_motion(f.fingertip(q)))

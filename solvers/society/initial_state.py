@@ -86,13 +86,16 @@ def reach_initial_sites(
 ) -> GraspState | None:
     """The initial state with every finger on its site, or None when no tried hand pose lets
     all fingers reach (an automatic pose is moved closer in 5 mm steps, up to 4 cm)."""
+    sites = model.hand_sites
+    if sites is None:
+        raise SubproblemError("only a hand's fingers reach for sites")
     tries = 1 if problem.hand_pose is not None else APPROACH_TRIES
     for k in range(tries):
         state = initial_state(problem, APPROACH_STEP * k)
         T = state.T_world_palm
         if T is None:
             raise SubproblemError("a hand plan needs a hand pose")
-        solved = model.solve_fingers(state, T)
+        solved = sites.solve_fingers(state, T)
         if solved is not None:
             return park_idle(problem, state.with_hand(T, solved[0]), clearance)
     return None

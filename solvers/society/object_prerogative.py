@@ -21,7 +21,6 @@ from robot_models.contact import PointContact
 from solvers.society.grasp_model import GraspModel
 from solvers.society.state import GraspState, Site
 from solvers.subproblems.migration import ObjectMigration, residual_jacobians
-from solvers.subproblems.reach import FingerReach
 from solvers.subproblems.task_error import TaskErrorResult
 
 
@@ -53,26 +52,6 @@ class ObjectPrerogative:
     def migrating(self, state: GraspState) -> list[int]:
         return [i for i, s in enumerate(state.sites) if not s.fixed]
 
-    def _reach(self, state: GraspState, i: int) -> FingerReach | None:
-        model = self.model
-        if model.hand is None or state.T_world_palm is None:
-            return None
-        site = state.sites[i]
-        f = model.hand.finger(site.finger)
-        q = state.joints[site.finger]
-        sp = site.point
-        rho = f.tip_radius + model.settings.virtual_margin
-        R_palm_object = state.T_world_palm[:3, :3].T @ state.surface.pose[:3, :3]
-        M = R_palm_object @ (np.eye(3) + rho * sp.shape_operator) @ sp.tangents.T
-        ws = model.workspaces.get(site.finger)
-        grad, fval, floor = None, 0.0, 0.0
-        if ws is not None:
-            tip = f.fingertip(q)
-            grad = ws.gradient(tip)[0]
-            fval = float(ws.field(tip)[0])
-            floor = self.field_floor * float(ws.index.max())
-        return FingerReach(f.jacobian(q), q, f.lower, f.upper, M, grad, fval, min(floor, fval))
-
     def step(self, state: GraspState, current: TaskErrorResult) -> ObjectStep:
         """One accepted migration, or the state unchanged with ``accepted`` False."""
         moving = self.migrating(state)
@@ -82,7 +61,7 @@ class ObjectPrerogative:
         contacts = model.contacts(state)
         dG = np.stack([c.derivative_wrench_matrices() for c in contacts])
         D = residual_jacobians(current, dG, moving)
-        reach = [self._reach(state, i) for i in moving]
+        reach = [model.holding.reach(state, i, self.field_floor) for i in moving]
         dofs = tuple(0 if r is None else r.dof for r in reach)
         qp = self._qp.setdefault(dofs, ObjectMigration(dofs, model.settings.qp_options))
         while self.trust >= self.min_trust:
@@ -108,11 +87,5 @@ class ObjectPrerogative:
             sp = contacts[i].point
             moved = state.surface.project(sp.position + steps[k, 0] * sp.t1 + steps[k, 1] * sp.t2)
             sites[i] = Site(sites[i].finger, moved, sites[i].fixed)
-        candidate = state.with_sites(tuple(sites))
-        if not state.has_hand:
-            return candidate
-        assert state.T_world_palm is not None
-        solved = self.model.solve_fingers(candidate, state.T_world_palm)
-        if solved is None:
-            return None  # a finger cannot follow: the hand's reach bounds the object's wish
-        return candidate.with_hand(state.T_world_palm, solved[0])
+        # A finger that cannot follow returns None: the hand's reach bounds the object's wish.
+        return self.model.holding.follow(state.with_sites(tuple(sites)), state.T_world_palm)
