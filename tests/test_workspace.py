@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
 import robot_models.workspace as ws
+import robot_models.workspace.cache as ws_cache
+from robot_models.fingertip_ik import reach_points
 from robot_models.hand import Hand
 from robot_models.workspace import BIN_SIZE, BuildParameters, WorkspaceModel, load_or_build
 
@@ -126,7 +131,7 @@ def test_cache_returns_the_same_model(utah: Hand, tmp_path, monkeypatch) -> None
     def no_build(*args, **kwargs):
         raise AssertionError("rebuilt although cached")
 
-    monkeypatch.setattr(ws, "build_workspace", no_build)
+    monkeypatch.setattr(ws_cache, "build_workspace", no_build)
     again = load_or_build(utah, "ring", tmp_path, params)
     for name in ("bins", "configs", "index"):
         np.testing.assert_array_equal(getattr(again, name), getattr(first, name))
@@ -153,3 +158,32 @@ def test_third_party_finger_workspace(allegro: Hand) -> None:
     p, _ = f.batch(m.configs)
     np.testing.assert_array_equal(np.floor(p / m.resolution), m.bins)
     assert len(m.bins) > 200
+
+
+def test_reach_points_puts_a_batch_of_tips_on_reachable_targets(utah: Hand) -> None:
+    """Damped least-squares steps from nearby configurations land every tip on its target,
+    within the joint limits; with a tolerance they stop once all are within it."""
+    f = utah.finger("index")
+    rng = np.random.default_rng(5)
+    Q = f.lower + rng.uniform(0.2, 0.8, size=(50, f.dof)) * (f.upper - f.lower)
+    X, _ = f.batch(Q)
+    Q0 = np.clip(Q + rng.normal(0, 0.05, Q.shape), f.lower, f.upper)
+    R = reach_points(f, Q0, X, 30)
+    p, _ = f.batch(R)
+    assert np.max(np.linalg.norm(p - X, axis=1)) < 1e-9
+    assert all(f.within_limits(q, tol=0.0) for q in R)
+    np.testing.assert_array_equal(reach_points(f, Q, X, 30, tol=1e-6), Q)  # already there
+
+
+def test_reach_points_respects_the_joint_limits_on_an_unreachable_target(utah: Hand) -> None:
+    f = utah.finger("index")
+    R = reach_points(f, f.nominal[None], np.array([[0.0, 0.03, 0.3]]), 20)
+    assert f.within_limits(R[0])
+    assert np.linalg.norm(f.fingertip(R[0]) - [0.0, 0.03, 0.3]) > 0.1
+
+
+def test_importing_the_model_leaves_scipy_stats_out() -> None:
+    """scipy.stats (about 0.4 s) is imported by the builder only when it samples."""
+    code = "import sys, robot_models.workspace; print('scipy.stats' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
