@@ -81,7 +81,6 @@ class ConicProgram(BlockProgram):
     # --- solve --------------------------------------------------------------------------
     def solve(self, options: SolverOptions) -> ConicSolution:
         """Solve with the current data; the Clarabel solver is built on the first call only."""
-        assert self.A is not None and self.P is not None, "finalize() first"
         t0 = time.perf_counter()
         try:
             if self._solver is None or options != self._options:

@@ -105,7 +105,6 @@ class QuadraticProgram(BlockProgram):
         return np.where(self._eq_mask, self.u, self.l), self.u.copy()
 
     def _solve_osqp(self, options: SolverOptions) -> QPSolution:
-        assert self.A is not None and self.P is not None
         t0 = time.perf_counter()
         lo, hi = self._bounds()
         try:
@@ -158,7 +157,6 @@ class QuadraticProgram(BlockProgram):
 
     def _solve_clarabel(self, options: SolverOptions) -> QPSolution:
         """The conic mirror is filled only here, so the OSQP path pays nothing for it."""
-        assert self.A is not None and self.P is not None
         c = self.conic
         for i, (upper, lower) in enumerate(self._conic_blocks):
             v = self.A.get(i)

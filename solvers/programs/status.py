@@ -25,6 +25,16 @@ class SolveStatus(StrEnum):
         return self in (SolveStatus.OPTIMAL, SolveStatus.INACCURATE)
 
 
+_FAVOUR = (
+    SolveStatus.OPTIMAL,
+    SolveStatus.INACCURATE,
+    SolveStatus.TIME_LIMIT,
+    SolveStatus.UNBOUNDED,
+    SolveStatus.INFEASIBLE,
+    SolveStatus.ERROR,
+)
+
+
 DIRECT_SOLVERS = ("clarabel", "osqp")
 
 
@@ -80,3 +90,8 @@ class SolveInfo:
     solve_time_s: float = 0.0
     objective: float = math.nan
     message: str = ""
+
+
+def worst_status(infos: tuple[SolveInfo, ...] | list[SolveInfo]) -> SolveStatus:
+    """The least favourable status of several solves (optimal only if all are)."""
+    return max((i.status for i in infos), key=_FAVOUR.index, default=SolveStatus.OPTIMAL)

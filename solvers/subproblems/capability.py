@@ -18,10 +18,20 @@ from robot_models.arrays import Array
 from solvers.errors import SubproblemError
 from solvers.programs.conic import ConicProgram
 from solvers.programs.cvx import solve_cvxpy
-from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
-from solvers.subproblems.contact_system import ContactSystem
+from solvers.programs.status import SolveInfo, SolverOptions
+from solvers.programs.status import worst_status as worst_status  # re-export: its old home
+from solvers.subproblems.contact_system import ContactSystem, as_shape_key
 from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
 from solvers.subproblems.rank import wrench_space_basis
+from solvers.subproblems.subproblem import Subproblem
+
+
+@dataclass(frozen=True)
+class CapabilityData:
+    """The checked inputs of one capability solve."""
+
+    system: ContactSystem
+    direction: Array  # (6,) the unit wrench d
 
 
 @dataclass(frozen=True)
@@ -29,6 +39,7 @@ class CapabilityResult:
     value: float  # t*: the largest multiple of the unit direction the contacts can produce
     forces: Array  # (n, 3) contact-coordinate forces achieving it
     info: SolveInfo
+    data: CapabilityData
 
 
 @dataclass(frozen=True)
@@ -41,75 +52,97 @@ class BasisCapability:
     infos: tuple[SolveInfo, ...]
 
 
-class WrenchCapability:
-    """Built once per contact-system shape; ``solve`` re-solves with new data."""
+@dataclass(frozen=True)
+class CapabilityProgram:
+    """The direct SOCP over x = (t, f_1, ..., f_n): the block of -d and of each G_i."""
+
+    program: ConicProgram
+    t_block: int
+    g_blocks: tuple[int, ...]
+    forces: DirectForceSet
+
+
+@dataclass(frozen=True)
+class CapabilityForm:
+    """The cvxpy form: maximize t s.t. sum_i G_i f_i = t d, f in the force set."""
+
+    problem: cp.Problem
+    forces: CvxpyForceSet
+    d: cp.Parameter
+    f: list[cp.Variable]
+    t: cp.Variable
+
+
+class WrenchCapability(
+    Subproblem[CapabilityData, CapabilityResult, CapabilityProgram, CapabilityForm]
+):
+    """Built once per contact-system shape; ``solve(system, direction)`` re-solves."""
+
+    conic = True
 
     def __init__(self, shape_key: tuple[object, ...], options: SolverOptions | None = None):
-        self.shape_key = shape_key
-        self.options = options or SolverOptions()
-        self.n = int(shape_key[0])  # type: ignore[call-overload]
-        self._direct: ConicProgram | None = None
-        self._cvx: tuple[cp.Problem, CvxpyForceSet, cp.Parameter, list, cp.Variable] | None = None
+        self.shape_key = as_shape_key(shape_key)
+        self.n = self.shape_key.n
+        super().__init__(options or SolverOptions())
 
-    # --- fast path ----------------------------------------------------------------------
-    def _build_direct(self) -> None:
-        n = self.n
-        p = ConicProgram(1 + 3 * n)
-        r = p.rows("zero", 6)
-        self._t_block = p.a_block(r, 0, (6, 1))
-        self._g_blocks = [p.a_block(r, 1 + 3 * i, (6, 3)) for i in range(n)]
-        self._forces = DirectForceSet(p, 1, self.shape_key)
-        p.finalize()
-        p.q[0] = -1.0
-        self._direct = p
-
-    def _solve_direct(self, system: ContactSystem, d: Array) -> CapabilityResult:
-        if self._direct is None:
-            self._build_direct()
-        p = self._direct
-        assert p is not None
-        p.set_a(self._t_block, -d[:, None])
-        for i in range(self.n):
-            p.set_a(self._g_blocks[i], system.G[i])
-        self._forces.set(system)
-        sol = p.solve(self.options)
-        return CapabilityResult(float(sol.x[0]), sol.x[1:].reshape(self.n, 3), sol.info)
-
-    # --- cvxpy path ---------------------------------------------------------------------
-    def build_cvxpy(self) -> cp.Problem:
-        if self._cvx is None:
-            fs = CvxpyForceSet(self.shape_key)
-            d = cp.Parameter(6, name="d")
-            f = [cp.Variable(3, name=f"f{i}") for i in range(self.n)]
-            t = cp.Variable(name="t")
-            cons = [fs.wrench(f) == t * d, *fs.constraints(f)]
-            self._cvx = (cp.Problem(cp.Maximize(t), cons), fs, d, f, t)
-        return self._cvx[0]
-
-    def _solve_cvxpy(self, system: ContactSystem, d: Array) -> CapabilityResult:
-        prob = self.build_cvxpy()
-        assert self._cvx is not None
-        _, fs, dp, f, t = self._cvx
-        fs.assign(system)
-        dp.value = d
-        info = solve_cvxpy(prob, self.options)
-        if not info.status.usable or t.value is None:
-            return CapabilityResult(np.nan, np.full((self.n, 3), np.nan), info)
-        return CapabilityResult(float(t.value), np.array([fi.value for fi in f]), info)
-
-    # --- API ----------------------------------------------------------------------------
-    def solve(self, system: ContactSystem, direction: ArrayLike) -> CapabilityResult:
+    def validate(self, system: ContactSystem, direction: ArrayLike) -> CapabilityData:
         if system.shape_key != self.shape_key:
             raise SubproblemError(f"system shape {system.shape_key} != {self.shape_key}")
         d = np.asarray(direction, dtype=float)
         norm = float(np.linalg.norm(d))
         if d.shape != (6,) or not np.isfinite(norm) or norm == 0:
             raise SubproblemError("a direction must be a non-zero finite 6-vector")
-        d = d / norm
-        if self.options.direct:
-            return self._solve_direct(system, d)
-        return self._solve_cvxpy(system, d)
+        return CapabilityData(system, d / norm)
 
+    # --- direct path --------------------------------------------------------------------
+    def build_direct(self) -> CapabilityProgram:
+        n = self.n
+        p = ConicProgram(1 + 3 * n)
+        r = p.rows("zero", 6)
+        t_block = p.a_block(r, 0, (6, 1))
+        g_blocks = tuple(p.a_block(r, 1 + 3 * i, (6, 3)) for i in range(n))
+        forces = DirectForceSet(p, 1, self.shape_key)
+        p.finalize()
+        p.q[0] = -1.0
+        return CapabilityProgram(p, t_block, g_blocks, forces)
+
+    def solve_direct(self, data: CapabilityData) -> CapabilityResult:
+        prog = self.program
+        p, system = prog.program, data.system
+        p.set_a(prog.t_block, -data.direction[:, None])
+        for i in range(self.n):
+            p.set_a(prog.g_blocks[i], system.G[i])
+        prog.forces.set(system)
+        sol = p.solve(self.options)
+        return CapabilityResult(float(sol.x[0]), sol.x[1:].reshape(self.n, 3), sol.info, data)
+
+    # --- cvxpy path ---------------------------------------------------------------------
+    def formulate(self) -> CapabilityForm:
+        fs = CvxpyForceSet(self.shape_key)
+        d = cp.Parameter(6, name="d")
+        f = [cp.Variable(3, name=f"f{i}") for i in range(self.n)]
+        t = cp.Variable(name="t")
+        cons = [fs.wrench(f) == t * d, *fs.constraints(f)]
+        return CapabilityForm(cp.Problem(cp.Maximize(t), cons), fs, d, f, t)
+
+    def build_cvxpy(self) -> cp.Problem:
+        return self.cvxpy_form.problem
+
+    def assign(self, form: CapabilityForm, data: CapabilityData) -> cp.Problem:
+        form.forces.assign(data.system)
+        form.d.value = data.direction
+        return form.problem
+
+    def solve_cvxpy(self, data: CapabilityData) -> CapabilityResult:
+        form = self.cvxpy_form
+        info = solve_cvxpy(self.assign(form, data), self.options)
+        if not info.status.usable or form.t.value is None:
+            return CapabilityResult(np.nan, np.full((self.n, 3), np.nan), info, data)
+        return CapabilityResult(
+            float(form.t.value), np.array([fi.value for fi in form.f]), info, data
+        )
+
+    # --- the paper's basis --------------------------------------------------------------
     def along_basis(self, system: ContactSystem) -> BasisCapability:
         """Capabilities along +-b_j of the wrench space's orthonormal basis."""
         basis = wrench_space_basis(system)
@@ -122,16 +155,3 @@ class WrenchCapability:
                 out.append(max(res.value, 0.0) if res.info.status.usable else 0.0)
                 infos.append(res.info)
         return BasisCapability(basis, np.array(plus), np.array(minus), tuple(infos))
-
-
-def worst_status(infos: tuple[SolveInfo, ...] | list[SolveInfo]) -> SolveStatus:
-    """The least favourable status of several solves (optimal only if all are)."""
-    order = [
-        SolveStatus.OPTIMAL,
-        SolveStatus.INACCURATE,
-        SolveStatus.TIME_LIMIT,
-        SolveStatus.UNBOUNDED,
-        SolveStatus.INFEASIBLE,
-        SolveStatus.ERROR,
-    ]
-    return max((i.status for i in infos), key=order.index, default=SolveStatus.OPTIMAL)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -30,6 +31,31 @@ from solvers.errors import SubproblemError
 
 CAPABILITY_KINDS = ("ellipsoid", "torque")
 MIN_AXIS = 1e-3  # smallest ellipsoid semi-axis, as a fraction of f_max
+
+
+class ShapeKey(NamedTuple):
+    """What fixes a subproblem's sparsity pattern: the contact count, the capability kind
+    and (torque kind) each contact's polytope rows. A plain tuple equal to it is the same key."""
+
+    n: int
+    kind: str
+    rows: tuple[int, ...]
+
+
+def as_shape_key(key: tuple[object, ...]) -> ShapeKey:
+    """``key`` (a ShapeKey or an equal plain tuple) as a ShapeKey, checked."""
+    if isinstance(key, ShapeKey):
+        return key
+    if len(key) != 3:
+        raise SubproblemError(f"a shape key is (n, kind, rows), got {key!r}")
+    n, kind, rows = key
+    if not isinstance(n, int) or isinstance(n, bool) or n < 0:
+        raise SubproblemError(f"a shape key's contact count must be an int >= 0, got {n!r}")
+    if kind not in CAPABILITY_KINDS:
+        raise SubproblemError(f"capability kind must be one of {CAPABILITY_KINDS}, got {kind!r}")
+    if not isinstance(rows, tuple) or not all(isinstance(r, int) for r in rows):
+        raise SubproblemError(f"a shape key's rows must be a tuple of ints, got {rows!r}")
+    return ShapeKey(n, str(kind), rows)
 
 
 @dataclass(frozen=True)
@@ -65,10 +91,10 @@ class ContactSystem:
         return int(self.G.shape[0])
 
     @property
-    def shape_key(self) -> tuple[object, ...]:
+    def shape_key(self) -> ShapeKey:
         """What fixes a subproblem's sparsity pattern."""
         rows = tuple(int(B.shape[0]) for B in self.B) if self.kind == "torque" else ()
-        return (self.n, self.kind, rows)
+        return ShapeKey(self.n, self.kind, rows)
 
     @property
     def unit_wrenches(self) -> Array:

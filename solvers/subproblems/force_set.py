@@ -11,7 +11,7 @@ import cvxpy as cp
 import numpy as np
 
 from solvers.programs.conic import ConicProgram
-from solvers.subproblems.contact_system import ContactSystem
+from solvers.subproblems.contact_system import ContactSystem, as_shape_key
 
 
 class DirectForceSet:
@@ -29,9 +29,8 @@ class DirectForceSet:
         margin_col: int | None = None,
         capability: bool = True,
     ) -> None:
-        n, kind, rows = shape_key
+        n, kind, rows = as_shape_key(shape_key)
         self.capability = capability
-        assert isinstance(n, int) and isinstance(rows, tuple)
         self.prog, self.n, self.kind = prog, n, kind
         self._fric: list[int] = []  # -diag(mu, 1, 1) on f_i
         self._cap: list[tuple[int, int]] = []  # (block, first row)
@@ -80,8 +79,7 @@ class CvxpyForceSet:
     """The same sets over cvxpy Parameters (DPP), for one or more force copies."""
 
     def __init__(self, shape_key: tuple[object, ...]) -> None:
-        n, kind, rows = shape_key
-        assert isinstance(n, int) and isinstance(rows, tuple)
+        n, kind, rows = as_shape_key(shape_key)
         self.n, self.kind = n, kind
         self.G = [cp.Parameter((6, 3), name=f"G{i}") for i in range(n)]
         self.mu = cp.Parameter(n, nonneg=True, name="mu")

@@ -26,10 +26,19 @@ from solvers.errors import SubproblemError
 from solvers.programs.conic import ConicProgram
 from solvers.programs.cvx import solve_cvxpy
 from solvers.programs.status import SolveInfo, SolverOptions
-from solvers.subproblems.contact_system import ContactSystem
+from solvers.subproblems.contact_system import ContactSystem, as_shape_key
 from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
+from solvers.subproblems.subproblem import Subproblem
 
 OBJECTIVES = ("min_internal", "max_margin", "closure")
+
+
+@dataclass(frozen=True)
+class GraspForceData:
+    """The checked inputs of one grasp-force solve."""
+
+    system: ContactSystem
+    load: Array  # (6,) w, the net wrench the fingers exert on the object
 
 
 @dataclass(frozen=True)
@@ -38,10 +47,38 @@ class GraspForces:
     margin: float  # min_i (mu_i f_n,i - ||f_t,i||) at the solution [N]
     info: SolveInfo
     objective: str
+    data: GraspForceData
 
 
-class GraspForceOptimization:
-    """Built once per (shape, objective); ``solve`` re-solves for a new system and load."""
+@dataclass(frozen=True)
+class GraspForceProgram:
+    """The direct SOCP over x = ([m,] f_1, ..., f_n): the balance rows, the blocks of G_i,
+    the force set, and the column of f_1 (1 with a margin variable, else 0)."""
+
+    program: ConicProgram
+    balance_row: int
+    g_blocks: tuple[int, ...]
+    forces: DirectForceSet
+    offset: int
+
+
+@dataclass(frozen=True)
+class GraspForceForm:
+    """The cvxpy form: sum_i G_i f_i = w, f in the force set, the objective's terms."""
+
+    problem: cp.Problem
+    forces: CvxpyForceSet
+    w: cp.Parameter
+    f: list[cp.Variable]
+    margin: cp.Variable
+
+
+class GraspForceOptimization(
+    Subproblem[GraspForceData, GraspForces, GraspForceProgram, GraspForceForm]
+):
+    """Built once per (shape, objective); ``solve(system, load)`` re-solves."""
+
+    conic = True
 
     def __init__(
         self,
@@ -51,30 +88,41 @@ class GraspForceOptimization:
     ) -> None:
         if objective not in OBJECTIVES:
             raise SubproblemError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-        self.shape_key, self.objective = shape_key, objective
-        self.options = options or SolverOptions()
-        self.n = int(shape_key[0])  # type: ignore[call-overload]
-        self._direct: ConicProgram | None = None
-        self._cvx: tuple[cp.Problem, CvxpyForceSet, cp.Parameter, list, cp.Variable] | None = None
+        self.shape_key, self.objective = as_shape_key(shape_key), objective
+        self.n = self.shape_key.n
+        super().__init__(options or SolverOptions())
 
     @property
     def _uses_margin(self) -> bool:
         return self.objective != "min_internal"
 
-    def _build_direct(self) -> None:
+    def validate(
+        self, system: ContactSystem, load: ArrayLike = (0, 0, 0, 0, 0, 0)
+    ) -> GraspForceData:
+        if system.shape_key != self.shape_key:
+            raise SubproblemError(f"system shape {system.shape_key} != {self.shape_key}")
+        w = np.asarray(load, dtype=float)
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            raise SubproblemError("a load must be 6 finite numbers")
+        return GraspForceData(system, w)
+
+    # --- direct path --------------------------------------------------------------------
+    def build_direct(self) -> GraspForceProgram:
         n = self.n
         m = 1 if self._uses_margin else 0
         p = ConicProgram(m + 3 * n)
         r = p.rows("zero", 6)
-        self._balance_row = r
-        self._g = [p.a_block(r, m + 3 * i, (6, 3)) for i in range(n)]
+        balance_row = r
+        g_blocks = tuple(p.a_block(r, m + 3 * i, (6, 3)) for i in range(n))
+        constants: list[tuple[int, ArrayLike]] = []  # A blocks written once
         if self._uses_margin:  # m >= 0: forces stay inside the true cones
-            self._m_row = p.rows("nonneg", 1)
-            self._m_block = p.a_block(self._m_row, 0, (1, 1))
+            m_row = p.rows("nonneg", 1)
+            constants.append((p.a_block(m_row, 0, (1, 1)), [[-1.0]]))
         if self.objective == "closure":
-            rn = p.rows("nonneg", 1)  # 1 - sum f_n >= 0
-            self._norm = (p.a_block(rn, m, (1, 3 * n)), rn)
-        self._fs = DirectForceSet(
+            norm_row = p.rows("nonneg", 1)  # 1 - sum f_n >= 0
+            norm_block = p.a_block(norm_row, m, (1, 3 * n))
+            constants.append((norm_block, np.tile([1.0, 0.0, 0.0], n)[None, :]))
+        fs = DirectForceSet(
             p,
             m,
             self.shape_key,
@@ -82,79 +130,67 @@ class GraspForceOptimization:
             capability=self.objective != "closure",
         )
         if self.objective == "min_internal":
-            self._P = p.p_block(0, 0, (3 * n, 3 * n))
+            squares = p.p_block(0, 0, (3 * n, 3 * n))
         p.finalize()
+        for block, value in constants:
+            p.set_a(block, value)
         if self.objective == "min_internal":
-            p.set_p(self._P, 2.0 * np.eye(3 * n))
+            p.set_p(squares, 2.0 * np.eye(3 * n))
         else:
             p.q[0] = -1.0
-            p.set_a(self._m_block, [[-1.0]])
         if self.objective == "closure":
-            blk, rn = self._norm
-            p.set_a(blk, np.tile([1.0, 0.0, 0.0], n)[None, :])
-            p.b[rn] = 1.0
-        self._direct = p
+            p.b[norm_row] = 1.0
+        return GraspForceProgram(p, balance_row, g_blocks, fs, m)
 
-    def _solve_direct(self, system: ContactSystem, w: Array) -> GraspForces:
-        if self._direct is None:
-            self._build_direct()
-        p = self._direct
-        assert p is not None
+    def solve_direct(self, data: GraspForceData) -> GraspForces:
+        prog = self.program
+        p, system = prog.program, data.system
         for i in range(self.n):
-            p.set_a(self._g[i], system.G[i])
-        p.b[self._balance_row : self._balance_row + 6] = w
-        self._fs.set(system)
+            p.set_a(prog.g_blocks[i], system.G[i])
+        p.b[prog.balance_row : prog.balance_row + 6] = data.load
+        prog.forces.set(system)
         sol = p.solve(self.options)
-        off = 1 if self._uses_margin else 0
-        return self._result(system, sol.x[off:].reshape(self.n, 3), sol.info)
+        return self._result(data, sol.x[prog.offset :].reshape(self.n, 3), sol.info)
+
+    # --- cvxpy path ---------------------------------------------------------------------
+    def formulate(self) -> GraspForceForm:
+        fs = CvxpyForceSet(self.shape_key)
+        w = cp.Parameter(6, name="w")
+        f = [cp.Variable(3, name=f"f{i}") for i in range(self.n)]
+        m = cp.Variable(name="margin")
+        cons = [fs.wrench(f) == w]
+        if self.objective == "min_internal":
+            cons += fs.constraints(f)
+            obj: cp.Minimize | cp.Maximize = cp.Minimize(cp.sum([cp.sum_squares(fi) for fi in f]))
+        else:
+            cons += fs.constraints(f, margin=m, capability=self.objective != "closure")
+            cons.append(m >= 0)
+            if self.objective == "closure":
+                cons.append(cp.sum([fi[0] for fi in f]) <= 1)
+            obj = cp.Maximize(m)
+        return GraspForceForm(cp.Problem(obj, cons), fs, w, f, m)
 
     def build_cvxpy(self) -> cp.Problem:
-        if self._cvx is None:
-            fs = CvxpyForceSet(self.shape_key)
-            w = cp.Parameter(6, name="w")
-            f = [cp.Variable(3, name=f"f{i}") for i in range(self.n)]
-            m = cp.Variable(name="margin")
-            cons = [fs.wrench(f) == w]
-            if self.objective == "min_internal":
-                cons += fs.constraints(f)
-                obj: cp.Minimize | cp.Maximize = cp.Minimize(
-                    cp.sum([cp.sum_squares(fi) for fi in f])
-                )
-            else:
-                cons += fs.constraints(f, margin=m, capability=self.objective != "closure")
-                cons.append(m >= 0)
-                if self.objective == "closure":
-                    cons.append(cp.sum([fi[0] for fi in f]) <= 1)
-                obj = cp.Maximize(m)
-            self._cvx = (cp.Problem(obj, cons), fs, w, f, m)
-        return self._cvx[0]
+        return self.cvxpy_form.problem
 
-    def _solve_cvxpy(self, system: ContactSystem, w: Array) -> GraspForces:
-        prob = self.build_cvxpy()
-        assert self._cvx is not None
-        _, fs, wp, f, _ = self._cvx
-        fs.assign(system)
-        wp.value = w
-        info = solve_cvxpy(prob, self.options)
-        if not info.status.usable or f[0].value is None:
-            return self._result(system, np.full((self.n, 3), np.nan), info)
-        return self._result(system, np.array([fi.value for fi in f]), info)
+    def assign(self, form: GraspForceForm, data: GraspForceData) -> cp.Problem:
+        form.forces.assign(data.system)
+        form.w.value = data.load
+        return form.problem
 
-    def _result(self, system: ContactSystem, forces: Array, info: SolveInfo) -> GraspForces:
+    def solve_cvxpy(self, data: GraspForceData) -> GraspForces:
+        form = self.cvxpy_form
+        info = solve_cvxpy(self.assign(form, data), self.options)
+        if not info.status.usable or form.f[0].value is None:
+            return self._result(data, np.full((self.n, 3), np.nan), info)
+        return self._result(data, np.array([fi.value for fi in form.f]), info)
+
+    def _result(self, data: GraspForceData, forces: Array, info: SolveInfo) -> GraspForces:
+        system = data.system
         margin = float(
             np.min(system.friction * forces[:, 0] - np.linalg.norm(forces[:, 1:], axis=1))
         )
-        return GraspForces(forces, margin, info, self.objective)
-
-    def solve(self, system: ContactSystem, load: ArrayLike = (0, 0, 0, 0, 0, 0)) -> GraspForces:
-        if system.shape_key != self.shape_key:
-            raise SubproblemError(f"system shape {system.shape_key} != {self.shape_key}")
-        w = np.asarray(load, dtype=float)
-        if w.shape != (6,) or not np.all(np.isfinite(w)):
-            raise SubproblemError("a load must be 6 finite numbers")
-        if self.options.direct:
-            return self._solve_direct(system, w)
-        return self._solve_cvxpy(system, w)
+        return GraspForces(forces, margin, info, self.objective, data)
 
 
 CLOSURE_TOLERANCE = 1e-7  # [N]: margin above which an internal force is strictly interior

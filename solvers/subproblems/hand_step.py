@@ -35,7 +35,8 @@ from solvers.errors import SubproblemError
 from solvers.programs.cvx import solve_cvxpy
 from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolveInfo, SolverOptions
-from solvers.subproblems.reach import FingerReach, ReachRows, assign_cvxpy_reach, cvxpy_reach
+from solvers.subproblems.reach import FingerReach, ReachParameters, ReachRows, cvxpy_reach
+from solvers.subproblems.subproblem import Subproblem
 
 
 def fingertip_motion(p_palm: ArrayLike) -> Array:
@@ -61,15 +62,51 @@ def task_model(E0: Array, J_E: Array, damping: float = 1e-6) -> tuple[Array, Arr
 
 
 @dataclass(frozen=True)
+class HandStepData:
+    """The checked inputs of one hand step."""
+
+    H: Array  # (6, 6) symmetrized
+    g: Array  # (6,)
+    reach: tuple[FingerReach, ...]  # per finger holding a contact
+    trust: Array  # (6,) [m, rad]: (trust_v,) * 3 + (trust_w,) * 3
+
+
+@dataclass(frozen=True)
 class HandStepResult:
     twist: Array  # (6,) (v [m], w [rad]) in the palm frame
     joint_steps: tuple[Array, ...]
     predicted_change: float  # 1/2 xi'H xi + g'xi
     info: SolveInfo
+    data: HandStepData
 
 
-class HandStep:
-    """Built once per (finger dofs); fingers that hold no contact are left out."""
+@dataclass(frozen=True)
+class HandStepProgram:
+    """The direct QP over x = (xi, dq_1, ...): the block of H and each finger's reach rows."""
+
+    program: QuadraticProgram
+    P_twist: int
+    reach: tuple[ReachRows, ...]
+
+
+@dataclass(frozen=True)
+class HandStepForm:
+    """The cvxpy form, H entering as H_half with H = H_half' H_half (DPP)."""
+
+    problem: cp.Problem
+    xi: cp.Variable  # (6,)
+    H_half: cp.Parameter  # (6, 6)
+    g: cp.Parameter  # (6,)
+    trust: cp.Parameter  # (6,)
+    dq: list[cp.Variable]
+    reach: list[ReachParameters]
+
+
+class HandStep(Subproblem[HandStepData, HandStepResult, HandStepProgram, HandStepForm]):
+    """Built once per (finger dofs); fingers that hold no contact are left out.
+    ``solve(H, g, reach, trust_v, trust_w)`` re-solves."""
+
+    conic = False
 
     def __init__(
         self, dofs: Sequence[int], options: SolverOptions | None = None, joint_damping: float = 1e-8
@@ -77,38 +114,17 @@ class HandStep:
         self.dofs = tuple(int(d) for d in dofs)
         if any(d <= 0 for d in self.dofs):
             raise SubproblemError("every finger in a hand step needs at least one joint")
-        self.options = options or SolverOptions(solver="osqp")
         self.eps = float(joint_damping)
-        self._qp: QuadraticProgram | None = None
-        self._cvx: tuple | None = None
+        super().__init__(options or SolverOptions(solver="osqp"))
 
-    def _build(self) -> QuadraticProgram:
-        nq = sum(self.dofs)
-        qp = QuadraticProgram(6 + nq)
-        self._P = qp.p_block(0, 0, (6, 6))
-        self._Pq = qp.p_block(6, 6, (nq, nq)) if nq else None
-        r = qp.rows(6)
-        self._box = qp.a_block(r, 0, (6, 6))
-        self._reach = []
-        col = 6
-        for n in self.dofs:
-            self._reach.append(ReachRows(qp, 0, 6, col, n))
-            col += n
-        qp.finalize()
-        qp.set_a(self._box, np.eye(6))  # constant blocks, written once
-        if self._Pq is not None:
-            qp.set_p(self._Pq, 2 * self.eps * np.eye(nq))
-        self._qp = qp
-        return qp
-
-    def solve(
+    def validate(
         self,
         H: ArrayLike,
         g: ArrayLike,
         reach: Sequence[FingerReach],
         trust_v: float,
         trust_w: float,
-    ) -> HandStepResult:
+    ) -> HandStepData:
         Hm = np.asarray(H, float)
         gv = np.asarray(g, float)
         if (
@@ -127,64 +143,87 @@ class HandStep:
             raise SubproblemError("trust regions must be > 0")
         Hm = 0.5 * (Hm + Hm.T)
         trust = np.array([trust_v] * 3 + [trust_w] * 3)
-        if not self.options.direct_qp:
-            return self._solve_cvxpy(Hm, gv, reach, trust)
-        qp = self._qp or self._build()
-        qp.set_p(self._P, Hm)
+        return HandStepData(Hm, gv, tuple(reach), trust)
+
+    # --- direct path --------------------------------------------------------------------
+    def build_direct(self) -> HandStepProgram:
+        nq = sum(self.dofs)
+        qp = QuadraticProgram(6 + nq)
+        P_twist = qp.p_block(0, 0, (6, 6))
+        P_joints = qp.p_block(6, 6, (nq, nq)) if nq else None
+        r = qp.rows(6)
+        box = qp.a_block(r, 0, (6, 6))
+        reach = []
+        col = 6
+        for n in self.dofs:
+            reach.append(ReachRows(qp, 0, 6, col, n))
+            col += n
+        qp.finalize()
+        qp.set_a(box, np.eye(6))  # constant blocks, written once
+        if P_joints is not None:
+            qp.set_p(P_joints, 2 * self.eps * np.eye(nq))
+        return HandStepProgram(qp, P_twist, tuple(reach))
+
+    def solve_direct(self, data: HandStepData) -> HandStepResult:
+        prog = self.program
+        qp = prog.program
+        qp.set_p(prog.P_twist, data.H)
         qp.q[:] = 0.0
-        qp.q[:6] = gv
-        qp.l[:6], qp.u[:6] = -trust, trust
-        for rows, r in zip(self._reach, reach, strict=True):
+        qp.q[:6] = data.g
+        qp.l[:6], qp.u[:6] = -data.trust, data.trust
+        for rows, r in zip(prog.reach, data.reach, strict=True):
             rows.set(r)
         sol = qp.solve(self.options)
-        return self._result(sol.x, Hm, gv, sol.info)
+        return self._result(sol.x, data, sol.info)
 
-    def _result(self, x: Array, H: Array, g: Array, info: SolveInfo) -> HandStepResult:
+    def _result(self, x: Array, data: HandStepData, info: SolveInfo) -> HandStepResult:
         xi = x[:6]
         dq, off = [], 6
         for n in self.dofs:
             dq.append(x[off : off + n])
             off += n
+        H, g = data.H, data.g
         change = float(0.5 * xi @ H @ xi + g @ xi) if info.status.usable else np.nan
-        return HandStepResult(xi, tuple(dq), change, info)
+        return HandStepResult(xi, tuple(dq), change, info, data)
+
+    # --- cvxpy path ---------------------------------------------------------------------
+    def formulate(self) -> HandStepForm:
+        xi = cp.Variable(6, name="xi")
+        Hh = cp.Parameter((6, 6), name="H_half")  # H = Hh' Hh (DPP-friendly quadratic)
+        g = cp.Parameter(6, name="g")
+        tr = cp.Parameter(6, nonneg=True, name="trust")
+        cons = [cp.abs(xi) <= tr]
+        dqs, params = [], []
+        for i, n in enumerate(self.dofs):
+            dq = cp.Variable(n, name=f"dq{i}")
+            c, P = cvxpy_reach(xi, dq, n, 6, f"r{i}")
+            cons += c
+            dqs.append(dq)
+            params.append(P)
+        obj = 0.5 * cp.sum_squares(Hh @ xi) + g @ xi
+        obj += sum(self.eps * cp.sum_squares(d) for d in dqs)
+        return HandStepForm(cp.Problem(cp.Minimize(obj), cons), xi, Hh, g, tr, dqs, params)
 
     def build_cvxpy(self) -> cp.Problem:
-        if self._cvx is None:
-            xi = cp.Variable(6, name="xi")
-            Hh = cp.Parameter((6, 6), name="H_half")  # H = Hh' Hh (DPP-friendly quadratic)
-            g = cp.Parameter(6, name="g")
-            tr = cp.Parameter(6, nonneg=True, name="trust")
-            cons = [cp.abs(xi) <= tr]
-            dqs, params = [], []
-            for i, n in enumerate(self.dofs):
-                dq = cp.Variable(n, name=f"dq{i}")
-                c, P = cvxpy_reach(xi, dq, n, 6, f"r{i}")
-                cons += c
-                dqs.append(dq)
-                params.append(P)
-            obj = 0.5 * cp.sum_squares(Hh @ xi) + g @ xi
-            obj += sum(self.eps * cp.sum_squares(d) for d in dqs)
-            self._cvx = (cp.Problem(cp.Minimize(obj), cons), xi, Hh, g, tr, dqs, params)
-        return self._cvx[0]
+        return self.cvxpy_form.problem
 
-    def _solve_cvxpy(
-        self, H: Array, g: Array, reach: Sequence[FingerReach], trust: Array
-    ) -> HandStepResult:
-        prob = self.build_cvxpy()
-        assert self._cvx is not None
-        _, xi, Hh, gp, tr, dqs, params = self._cvx
-        w, V = np.linalg.eigh(H)
-        Hh.value = np.diag(np.sqrt(np.maximum(w, 0.0))) @ V.T
-        gp.value = g
-        tr.value = trust
-        for P, r in zip(params, reach, strict=True):
-            assign_cvxpy_reach(P, r)
-        info = solve_cvxpy(prob, self.options)
-        if not info.status.usable or xi.value is None:
+    def assign(self, form: HandStepForm, data: HandStepData) -> cp.Problem:
+        w, V = np.linalg.eigh(data.H)
+        form.H_half.value = np.diag(np.sqrt(np.maximum(w, 0.0))) @ V.T
+        form.g.value = data.g
+        form.trust.value = data.trust
+        for P, r in zip(form.reach, data.reach, strict=True):
+            P.assign(r)
+        return form.problem
+
+    def solve_cvxpy(self, data: HandStepData) -> HandStepResult:
+        form = self.cvxpy_form
+        info = solve_cvxpy(self.assign(form, data), self.options)
+        if not info.status.usable or form.xi.value is None:
             x = np.full(6 + sum(self.dofs), np.nan)
         else:
-            x = np.concatenate([xi.value, *[d.value for d in dqs]])
-        return self._result(x, H, g, info)
+            x = np.concatenate([form.xi.value, *[d.value for d in form.dq]])
+        return self._result(x, data, info)
 
 
 def virtual_displacements(step_v: float, step_w: float) -> Array:

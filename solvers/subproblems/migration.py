@@ -26,8 +26,23 @@ from solvers.errors import SubproblemError
 from solvers.programs.cvx import solve_cvxpy
 from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolveInfo, SolverOptions
-from solvers.subproblems.reach import FingerReach, ReachRows, assign_cvxpy_reach, cvxpy_reach
+from solvers.subproblems.reach import FingerReach, ReachParameters, ReachRows, cvxpy_reach
+from solvers.subproblems.subproblem import Subproblem
 from solvers.subproblems.task_error import TaskErrorResult
+
+
+@dataclass(frozen=True)
+class MigrationData:
+    """The checked inputs of one migration step."""
+
+    residuals: Array  # (K, 6) e_k
+    D: Array  # (K, 6, 2m) d e_k / d delta
+    reach: tuple[FingerReach | None, ...]  # per migrating contact (None: no finger)
+    trust: float  # [m] the box |delta_is| <= trust
+
+    @property
+    def K(self) -> int:
+        return int(self.D.shape[0])
 
 
 @dataclass(frozen=True)
@@ -36,6 +51,7 @@ class MigrationStep:
     joint_steps: tuple[Array, ...]  # per migrating contact: dq (empty when no finger)
     predicted_error: float  # ||E|| of the linearized residual after the step
     info: SolveInfo
+    data: MigrationData
 
 
 def residual_jacobians(result: TaskErrorResult, dG: Array, migrating: Sequence[int]) -> Array:
@@ -44,8 +60,70 @@ def residual_jacobians(result: TaskErrorResult, dG: Array, migrating: Sequence[i
     return np.concatenate(cols, axis=2) if cols else np.zeros((result.residuals.shape[0], 6, 0))
 
 
-class ObjectMigration:
-    """Built once per (finger dofs of the migrating contacts), 0 for a free contact."""
+@dataclass(frozen=True)
+class MigrationProgram:
+    """The direct QP over x = (delta, dq_1, ...): the block of the delta Hessian and each
+    contact's reach rows (None for a free contact)."""
+
+    program: QuadraticProgram
+    P_delta: int
+    reach: tuple[ReachRows | None, ...]
+
+
+@dataclass(frozen=True)
+class MigrationForm:
+    """The cvxpy form for K task wrenches."""
+
+    problem: cp.Problem
+    delta: cp.Variable  # (2m,)
+    D: list[cp.Parameter]  # K of (6, 2m)
+    e: cp.Parameter  # (K, 6)
+    trust: cp.Parameter
+    dq: list[cp.Variable | None]
+    reach: list[ReachParameters | None]
+
+
+class MigrationForms:
+    """The cvxpy forms, one per task-set size K (the residuals' row count), built on first
+    use of that K."""
+
+    def __init__(self, dofs: tuple[int, ...], damping: float, joint_damping: float) -> None:
+        self.dofs, self.rho, self.eps = dofs, damping, joint_damping
+        self._forms: dict[int, MigrationForm] = {}
+
+    def for_tasks(self, K: int) -> MigrationForm:
+        if K not in self._forms:
+            self._forms[K] = self._formulate(K)
+        return self._forms[K]
+
+    def _formulate(self, K: int) -> MigrationForm:
+        m = len(self.dofs)
+        delta = cp.Variable(2 * m, name="delta")
+        Dp = [cp.Parameter((6, 2 * m), name=f"D{k}") for k in range(K)]
+        ep = cp.Parameter((K, 6), name="e")
+        tr = cp.Parameter(nonneg=True, name="trust")
+        dqs: list[cp.Variable | None] = []
+        params: list[ReachParameters | None] = []
+        cons = [cp.abs(delta) <= tr]
+        for i, n in enumerate(self.dofs):
+            dq, P = None, None
+            if n:
+                dq = cp.Variable(n, name=f"dq{i}")
+                c, P = cvxpy_reach(delta[2 * i : 2 * i + 2], dq, n, 2, f"r{i}")
+                cons += c
+            dqs.append(dq)
+            params.append(P)
+        obj = sum(cp.sum_squares(ep[k] + Dp[k] @ delta) for k in range(K))
+        obj += self.rho * cp.sum_squares(delta)
+        obj += sum(self.eps * cp.sum_squares(d) for d in dqs if d is not None)
+        return MigrationForm(cp.Problem(cp.Minimize(obj), cons), delta, Dp, ep, tr, dqs, params)
+
+
+class ObjectMigration(Subproblem[MigrationData, MigrationStep, MigrationProgram, MigrationForms]):
+    """Built once per (finger dofs of the migrating contacts), 0 for a free contact;
+    ``solve(residuals, D, reach, trust)`` re-solves."""
+
+    conic = False
 
     def __init__(
         self,
@@ -58,35 +136,14 @@ class ObjectMigration:
         self.m = len(self.dofs)
         if self.m == 0:
             raise SubproblemError("no contact migrates")
-        self.options = options or SolverOptions(solver="osqp")
         self.rho, self.eps = float(damping), float(joint_damping)
-        self._qp: QuadraticProgram | None = None
-        self._cvx: tuple | None = None
+        super().__init__(options or SolverOptions(solver="osqp"))
 
-    def _build(self) -> QuadraticProgram:
-        m2 = 2 * self.m
-        nq = sum(self.dofs)
-        qp = QuadraticProgram(m2 + nq)
-        self._Pd = qp.p_block(0, 0, (m2, m2))
-        self._Pq = qp.p_block(m2, m2, (nq, nq)) if nq else None
-        r = qp.rows(m2)
-        self._box = qp.a_block(r, 0, (m2, m2))
-        self._reach: list[ReachRows | None] = []
-        col = m2
-        for i, n in enumerate(self.dofs):
-            if n:
-                self._reach.append(ReachRows(qp, 2 * i, 2, col, n))
-                col += n
-            else:
-                self._reach.append(None)
-        qp.finalize()
-        qp.set_a(self._box, np.eye(m2))  # constant blocks, written once
-        if self._Pq is not None:
-            qp.set_p(self._Pq, 2 * self.eps * np.eye(nq))
-        self._qp = qp
-        return qp
-
-    def _check(self, D: Array, e: Array, reach: Sequence[FingerReach | None]) -> None:
+    def validate(
+        self, residuals: Array, D: Array, reach: Sequence[FingerReach | None], trust: float
+    ) -> MigrationData:
+        e = np.asarray(residuals, float)
+        D = np.asarray(D, float)
         if D.ndim != 3 or D.shape[1:] != (6, 2 * self.m) or e.shape != (D.shape[0], 6):
             raise SubproblemError("D must be (K, 6, 2m) and residuals (K, 6)")
         if len(reach) != self.m:
@@ -96,82 +153,87 @@ class ObjectMigration:
                 raise SubproblemError("reach data do not match the problem's finger dofs")
         if not (np.all(np.isfinite(D)) and np.all(np.isfinite(e))):
             raise SubproblemError("migration data must be finite")
-
-    def solve(
-        self, residuals: Array, D: Array, reach: Sequence[FingerReach | None], trust: float
-    ) -> MigrationStep:
-        e = np.asarray(residuals, float)
-        D = np.asarray(D, float)
-        self._check(D, e, reach)
         if not (np.isfinite(trust) and trust > 0):
             raise SubproblemError("the trust region must be > 0")
-        if not self.options.direct_qp:
-            return self._solve_cvxpy(e, D, reach, trust)
-        qp = self._qp or self._build()
+        return MigrationData(e, D, tuple(reach), trust)
+
+    # --- direct path --------------------------------------------------------------------
+    def build_direct(self) -> MigrationProgram:
+        m2 = 2 * self.m
+        nq = sum(self.dofs)
+        qp = QuadraticProgram(m2 + nq)
+        P_delta = qp.p_block(0, 0, (m2, m2))
+        P_joints = qp.p_block(m2, m2, (nq, nq)) if nq else None
+        r = qp.rows(m2)
+        box = qp.a_block(r, 0, (m2, m2))
+        reach: list[ReachRows | None] = []
+        col = m2
+        for i, n in enumerate(self.dofs):
+            if n:
+                reach.append(ReachRows(qp, 2 * i, 2, col, n))
+                col += n
+            else:
+                reach.append(None)
+        qp.finalize()
+        qp.set_a(box, np.eye(m2))  # constant blocks, written once
+        if P_joints is not None:
+            qp.set_p(P_joints, 2 * self.eps * np.eye(nq))
+        return MigrationProgram(qp, P_delta, tuple(reach))
+
+    def solve_direct(self, data: MigrationData) -> MigrationStep:
+        prog = self.program
+        qp, e, D, trust = prog.program, data.residuals, data.D, data.trust
         D2 = D.reshape(-1, 2 * self.m)  # stacked over the task wrenches
         H = 2 * (D2.T @ D2 + self.rho * np.eye(2 * self.m))
-        qp.set_p(self._Pd, H)
+        qp.set_p(prog.P_delta, H)
         qp.q[:] = 0.0
         qp.q[: 2 * self.m] = 2 * (D2.T @ e.reshape(-1))
         qp.l[: 2 * self.m] = -trust
         qp.u[: 2 * self.m] = trust
-        for rows, r in zip(self._reach, reach, strict=True):
+        for rows, r in zip(prog.reach, data.reach, strict=True):
             if rows is not None and r is not None:
                 rows.set(r)
         sol = qp.solve(self.options)
-        return self._result(sol.x, e, D, sol.info)
+        return self._result(sol.x, data, sol.info)
 
-    def _result(self, x: Array, e: Array, D: Array, info: SolveInfo) -> MigrationStep:
+    def _result(self, x: Array, data: MigrationData, info: SolveInfo) -> MigrationStep:
         delta = x[: 2 * self.m]
         off = 2 * self.m
         dq = []
         for n in self.dofs:
             dq.append(x[off : off + n])
             off += n
+        e, D = data.residuals, data.D
         pred = float(np.linalg.norm(e + D @ delta)) if info.status.usable else np.nan
-        return MigrationStep(delta.reshape(self.m, 2), tuple(dq), pred, info)
+        return MigrationStep(delta.reshape(self.m, 2), tuple(dq), pred, info, data)
+
+    # --- cvxpy path ---------------------------------------------------------------------
+    def formulate(self) -> MigrationForms:
+        return MigrationForms(self.dofs, self.rho, self.eps)
 
     def build_cvxpy(self, K: int) -> cp.Problem:
         """The cvxpy problem for K task wrenches, built once per K."""
-        if self._cvx is None or self._cvx[0] != K:
-            delta = cp.Variable(2 * self.m, name="delta")
-            Dp = [cp.Parameter((6, 2 * self.m), name=f"D{k}") for k in range(K)]
-            ep = cp.Parameter((K, 6), name="e")
-            tr = cp.Parameter(nonneg=True, name="trust")
-            dqs: list[cp.Variable | None] = []
-            params: list[dict[str, cp.Parameter] | None] = []
-            cons = [cp.abs(delta) <= tr]
-            for i, n in enumerate(self.dofs):
-                dq, P = None, None
-                if n:
-                    dq = cp.Variable(n, name=f"dq{i}")
-                    c, P = cvxpy_reach(delta[2 * i : 2 * i + 2], dq, n, 2, f"r{i}")
-                    cons += c
-                dqs.append(dq)
-                params.append(P)
-            obj = sum(cp.sum_squares(ep[k] + Dp[k] @ delta) for k in range(K))
-            obj += self.rho * cp.sum_squares(delta)
-            obj += sum(self.eps * cp.sum_squares(d) for d in dqs if d is not None)
-            self._cvx = (K, cp.Problem(cp.Minimize(obj), cons), delta, Dp, ep, tr, dqs, params)
-        return self._cvx[1]
+        return self.cvxpy_form.for_tasks(K).problem
 
-    def _solve_cvxpy(
-        self, e: Array, D: Array, reach: Sequence[FingerReach | None], trust: float
-    ) -> MigrationStep:
-        K = D.shape[0]
-        prob = self.build_cvxpy(K)
-        assert self._cvx is not None
-        _, _, delta, Dp, ep, tr, dqs, params = self._cvx
-        for k in range(K):
-            Dp[k].value = D[k]
-        ep.value = e
-        tr.value = trust
-        for P, r in zip(params, reach, strict=True):
+    def assign(self, form: MigrationForms, data: MigrationData) -> cp.Problem:
+        return self._assign(form.for_tasks(data.K), data).problem
+
+    def _assign(self, form: MigrationForm, data: MigrationData) -> MigrationForm:
+        for k in range(data.K):
+            form.D[k].value = data.D[k]
+        form.e.value = data.residuals
+        form.trust.value = data.trust
+        for P, r in zip(form.reach, data.reach, strict=True):
             if P is not None and r is not None:
-                assign_cvxpy_reach(P, r)
-        info = solve_cvxpy(prob, self.options)
+                P.assign(r)
+        return form
+
+    def solve_cvxpy(self, data: MigrationData) -> MigrationStep:
+        form = self._assign(self.cvxpy_form.for_tasks(data.K), data)
+        info = solve_cvxpy(form.problem, self.options)
+        delta = form.delta
         if not info.status.usable or delta.value is None:
             x = np.full(2 * self.m + sum(self.dofs), np.nan)
         else:
-            x = np.concatenate([delta.value, *[d.value for d in dqs if d is not None]])
-        return self._result(x, e, D, info)
+            x = np.concatenate([delta.value, *[d.value for d in form.dq if d is not None]])
+        return self._result(x, data, info)

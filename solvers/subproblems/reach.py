@@ -2,7 +2,7 @@
 come from joint motions inside the joint limits, J dq = M step, q_min <= q + dq <= q_max.
 
 ``FingerReach`` is the data; ``ReachRows`` writes it into a direct QuadraticProgram and
-``cvxpy_reach`` into a cvxpy problem.
+``cvxpy_reach`` into a cvxpy problem (its ``ReachParameters`` assigned from the data).
 """
 
 from __future__ import annotations
@@ -87,28 +87,39 @@ class ReachRows:
         self._field_off = reach.field_gradient is None
 
 
+@dataclass(frozen=True)
+class ReachParameters:
+    """The cvxpy Parameters of one finger's reach rows (``cvxpy_reach``)."""
+
+    M: cp.Parameter  # (3, k)
+    J: cp.Parameter  # (3, n)
+    lo: cp.Parameter  # (n,) q_min - q
+    hi: cp.Parameter  # (n,) q_max - q
+    g: cp.Parameter  # (k,) grad . M
+    floor: cp.Parameter  # floor - field
+
+    def assign(self, reach: FingerReach) -> None:
+        self.M.value = reach.M
+        self.J.value = reach.J
+        self.lo.value = reach.lower - reach.q
+        self.hi.value = reach.upper - reach.q
+        self.g.value, self.floor.value = field_row(reach)
+
+
 def cvxpy_reach(
     step: cp.Expression, dq: cp.Variable, n: int, k: int, name: str
-) -> tuple[list, dict[str, cp.Parameter]]:
+) -> tuple[list[cp.Constraint], ReachParameters]:
     """The same constraints over Parameters; returns them and the parameters to assign."""
-    P = {
-        "M": cp.Parameter((3, k), name=f"{name}_M"),
-        "J": cp.Parameter((3, n), name=f"{name}_J"),
-        "lo": cp.Parameter(n, name=f"{name}_lo"),
-        "hi": cp.Parameter(n, name=f"{name}_hi"),
-        "g": cp.Parameter(k, name=f"{name}_g"),
-        "floor": cp.Parameter(name=f"{name}_floor"),
-    }
-    cons = [P["J"] @ dq == P["M"] @ step, dq >= P["lo"], dq <= P["hi"], P["g"] @ step >= P["floor"]]
+    P = ReachParameters(
+        M=cp.Parameter((3, k), name=f"{name}_M"),
+        J=cp.Parameter((3, n), name=f"{name}_J"),
+        lo=cp.Parameter(n, name=f"{name}_lo"),
+        hi=cp.Parameter(n, name=f"{name}_hi"),
+        g=cp.Parameter(k, name=f"{name}_g"),
+        floor=cp.Parameter(name=f"{name}_floor"),
+    )
+    cons = [P.J @ dq == P.M @ step, dq >= P.lo, dq <= P.hi, P.g @ step >= P.floor]
     return cons, P
-
-
-def assign_cvxpy_reach(P: dict[str, cp.Parameter], reach: FingerReach) -> None:
-    P["M"].value = reach.M
-    P["J"].value = reach.J
-    P["lo"].value = reach.lower - reach.q
-    P["hi"].value = reach.upper - reach.q
-    P["g"].value, P["floor"].value = field_row(reach)
 
 
 def field_row(reach: FingerReach) -> tuple[Array, float]:

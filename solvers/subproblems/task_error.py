@@ -30,13 +30,22 @@ from robot_models.arrays import Array
 from solvers.errors import SubproblemError
 from solvers.programs.conic import ConicProgram
 from solvers.programs.cvx import solve_cvxpy
-from solvers.programs.status import SolveInfo, SolverOptions
+from solvers.programs.status import SolveInfo, SolverOptions, worst_status
 from solvers.subproblems.capability import WrenchCapability
-from solvers.subproblems.contact_system import ContactSystem
+from solvers.subproblems.contact_system import ContactSystem, as_shape_key
 from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
+from solvers.subproblems.subproblem import Subproblem
 from solvers.subproblems.task import TaskSet
 
 ERROR_MODELS = ("socp", "paper")
+
+
+@dataclass(frozen=True)
+class TaskErrorData:
+    """The checked inputs of one task-error solve."""
+
+    system: ContactSystem
+    tasks: TaskSet
 
 
 @dataclass(frozen=True)
@@ -48,6 +57,7 @@ class TaskErrorResult:
     objective: float  # sum_k ||e_k|| (+ the regularization), the SOCP's value
     info: SolveInfo
     model: str
+    data: TaskErrorData
 
     @property
     def error_vector(self) -> Array:
@@ -67,8 +77,34 @@ class TaskErrorResult:
         return np.asarray(np.einsum("k,kns->ns", w, per_k))
 
 
-class TaskError:
-    """Built once per (contact-system shape, task-set size); re-solved with new data."""
+@dataclass(frozen=True)
+class TaskErrorProgram:
+    """The direct SOCP over x = (f^1, ..., f^K, s_1, ..., s_K): per task wrench k its
+    cone's first row, the block of -1 on s_k, the blocks of G_i, and its force set."""
+
+    program: ConicProgram
+    rows: tuple[int, ...]
+    s_blocks: tuple[int, ...]
+    g_blocks: tuple[tuple[int, ...], ...]
+    force_sets: tuple[DirectForceSet, ...]
+
+
+@dataclass(frozen=True)
+class TaskErrorForm:
+    """The cvxpy form: minimize sum_k ||T_k - sum_i G_i f_i^k|| + reg sum f_n."""
+
+    problem: cp.Problem
+    forces: CvxpyForceSet
+    T: cp.Parameter  # (K, 6)
+    f: list[list[cp.Variable]]  # [k][i] (3,)
+    constraints: list[cp.Constraint]
+
+
+class TaskError(Subproblem[TaskErrorData, TaskErrorResult, TaskErrorProgram, TaskErrorForm]):
+    """Built once per (contact-system shape, task-set size); ``solve(system, tasks)``
+    re-solves with new data. The paper's model runs WrenchCapability along the basis."""
+
+    conic = True
 
     def __init__(
         self,
@@ -82,85 +118,105 @@ class TaskError:
             raise SubproblemError(f"error model must be one of {ERROR_MODELS}, got {model!r}")
         if n_tasks < 1:
             raise SubproblemError("a task set needs at least one wrench")
-        self.shape_key, self.K, self.model = shape_key, n_tasks, model
-        self.options = options or SolverOptions()
-        self.n = int(shape_key[0])  # type: ignore[call-overload]
+        self.shape_key, self.K, self.model = as_shape_key(shape_key), n_tasks, model
+        self.n = self.shape_key.n
         self.reg = float(regularization)
-        self._direct: ConicProgram | None = None
-        self._cvx: tuple[cp.Problem, CvxpyForceSet, cp.Parameter, list, list] | None = None
         self._capability: WrenchCapability | None = None
+        super().__init__(options or SolverOptions())
 
-    # --- fast path ----------------------------------------------------------------------
-    def _build_direct(self) -> None:
+    def prepare(self) -> None:
+        """The SOCP model builds its selected form; the paper's model its capability."""
+        if self.model == "paper":
+            self._capability = WrenchCapability(self.shape_key, self.options)
+        else:
+            super().prepare()
+
+    def validate(self, system: ContactSystem, tasks: TaskSet) -> TaskErrorData:
+        if system.shape_key != self.shape_key:
+            raise SubproblemError(f"system shape {system.shape_key} != {self.shape_key}")
+        if tasks.size != self.K:
+            raise SubproblemError(f"task set has {tasks.size} wrenches, problem {self.K}")
+        return TaskErrorData(system, tasks)
+
+    def inspect(self, data: TaskErrorData) -> cp.Problem:
+        if self._capability is not None:
+            raise SubproblemError(
+                "the paper model is 2r capability solves: inspect them with WrenchCapability"
+            )
+        return super().inspect(data)
+
+    # --- direct path --------------------------------------------------------------------
+    def build_direct(self) -> TaskErrorProgram:
         n, K = self.n, self.K
         p = ConicProgram(K * 3 * n + K)
-        self._rows, self._s_blocks, self._g_blocks = [], [], []
+        rows, s_blocks, g_blocks = [], [], []
         for k in range(K):
             r = p.rows("soc", 7)
-            self._rows.append(r)
-            self._s_blocks.append(p.a_block(r, K * 3 * n + k, (1, 1)))
-            self._g_blocks.append([p.a_block(r + 1, k * 3 * n + 3 * i, (6, 3)) for i in range(n)])
-        self._force_sets = [DirectForceSet(p, k * 3 * n, self.shape_key) for k in range(K)]
+            rows.append(r)
+            s_blocks.append(p.a_block(r, K * 3 * n + k, (1, 1)))
+            g_blocks.append(tuple(p.a_block(r + 1, k * 3 * n + 3 * i, (6, 3)) for i in range(n)))
+        force_sets = tuple(DirectForceSet(p, k * 3 * n, self.shape_key) for k in range(K))
         p.finalize()
         p.q[K * 3 * n :] = 1.0
         p.q[0 : K * 3 * n : 3] = self.reg  # every f_n
-        self._direct = p
+        return TaskErrorProgram(p, tuple(rows), tuple(s_blocks), tuple(g_blocks), force_sets)
 
-    def _solve_direct(self, system: ContactSystem, tasks: TaskSet) -> TaskErrorResult:
-        if self._direct is None:
-            self._build_direct()
-        p = self._direct
-        assert p is not None
+    def solve_direct(self, data: TaskErrorData) -> TaskErrorResult:
+        if self._capability is not None:
+            return self._solve_paper(self._capability, data)
+        prog = self.program
+        p, system, tasks = prog.program, data.system, data.tasks
         n, K = self.n, self.K
         for k in range(K):
-            p.set_a(self._s_blocks[k], [[-1.0]])
+            p.set_a(prog.s_blocks[k], [[-1.0]])
             for i in range(n):
-                p.set_a(self._g_blocks[k][i], system.G[i])
-            r = self._rows[k]
+                p.set_a(prog.g_blocks[k][i], system.G[i])
+            r = prog.rows[k]
             p.b[r] = 0.0
             p.b[r + 1 : r + 7] = tasks.wrenches[k]
-            self._force_sets[k].set(system)
+            prog.force_sets[k].set(system)
         sol = p.solve(self.options)
         forces = sol.x[: K * 3 * n].reshape(K, n, 3)
-        duals = np.array([sol.z[r + 1 : r + 7] for r in self._rows])
-        return self._result(system, tasks, forces, duals, sol.info.objective, sol.info)
+        duals = np.array([sol.z[r + 1 : r + 7] for r in prog.rows])
+        return self._result(data, forces, duals, sol.info.objective, sol.info)
 
     # --- cvxpy path ---------------------------------------------------------------------
-    def build_cvxpy(self) -> cp.Problem:
-        if self._cvx is None:
-            fs = CvxpyForceSet(self.shape_key)
-            T = cp.Parameter((self.K, 6), name="T")
-            f = [[cp.Variable(3, name=f"f{k}_{i}") for i in range(self.n)] for k in range(self.K)]
-            cons, terms = [], []
-            for k in range(self.K):
-                cons += fs.constraints(f[k])
-                terms.append(cp.norm(T[k] - fs.wrench(f[k]), 2))
-                terms += [self.reg * fk[0] for fk in f[k]]
-            self._cvx = (cp.Problem(cp.Minimize(cp.sum(cp.hstack(terms))), cons), fs, T, f, cons)
-        return self._cvx[0]
+    def formulate(self) -> TaskErrorForm:
+        fs = CvxpyForceSet(self.shape_key)
+        T = cp.Parameter((self.K, 6), name="T")
+        f = [[cp.Variable(3, name=f"f{k}_{i}") for i in range(self.n)] for k in range(self.K)]
+        cons, terms = [], []
+        for k in range(self.K):
+            cons += fs.constraints(f[k])
+            terms.append(cp.norm(T[k] - fs.wrench(f[k]), 2))
+            terms += [self.reg * fk[0] for fk in f[k]]
+        problem = cp.Problem(cp.Minimize(cp.sum(cp.hstack(terms))), cons)
+        return TaskErrorForm(problem, fs, T, f, cons)
 
-    def _solve_cvxpy(self, system: ContactSystem, tasks: TaskSet) -> TaskErrorResult:
-        prob = self.build_cvxpy()
-        assert self._cvx is not None
-        _, fs, T, f, _ = self._cvx
-        fs.assign(system)
-        T.value = tasks.wrenches
-        info = solve_cvxpy(prob, self.options)
+    def build_cvxpy(self) -> cp.Problem:
+        return self.cvxpy_form.problem
+
+    def assign(self, form: TaskErrorForm, data: TaskErrorData) -> cp.Problem:
+        form.forces.assign(data.system)
+        form.T.value = data.tasks.wrenches
+        return form.problem
+
+    def solve_cvxpy(self, data: TaskErrorData) -> TaskErrorResult:
+        if self._capability is not None:
+            return self._solve_paper(self._capability, data)
+        form = self.cvxpy_form
+        info = solve_cvxpy(self.assign(form, data), self.options)
+        f = form.f
         if not info.status.usable or f[0][0].value is None:
             nan = np.full((self.K, self.n, 3), np.nan)
-            return self._result(system, tasks, nan, np.full((self.K, 6), np.nan), np.nan, info)
+            return self._result(data, nan, np.full((self.K, 6), np.nan), np.nan, info)
         forces = np.array([[fi.value for fi in fk] for fk in f])
-        return self._result(
-            system, tasks, forces, np.full((self.K, 6), np.nan), info.objective, info
-        )
+        return self._result(data, forces, np.full((self.K, 6), np.nan), info.objective, info)
 
     # --- the paper's model --------------------------------------------------------------
-    def _solve_paper(self, system: ContactSystem, tasks: TaskSet) -> TaskErrorResult:
-        if self._capability is None:
-            self._capability = WrenchCapability(self.shape_key, self.options)
-        bc = self._capability.along_basis(system)
-        from solvers.subproblems.capability import worst_status
-
+    def _solve_paper(self, capability: WrenchCapability, data: TaskErrorData) -> TaskErrorResult:
+        bc = capability.along_basis(data.system)
+        tasks = data.tasks
         status = worst_status(bc.infos)
         proj = tasks.wrenches @ bc.basis  # (K, r)
         cap = np.where(proj >= 0, bc.plus, bc.minus)
@@ -184,20 +240,19 @@ class TaskError:
             err,
             info,
             "paper",
+            data,
         )
 
-    # --- API ----------------------------------------------------------------------------
     def _result(
         self,
-        system: ContactSystem,
-        tasks: TaskSet,
+        data: TaskErrorData,
         forces: Array,
         duals: Array,
         objective: float,
         info: SolveInfo,
     ) -> TaskErrorResult:
         if info.status.usable:
-            residuals = tasks.wrenches - np.einsum("nij,knj->ki", system.G, forces)
+            residuals = data.tasks.wrenches - np.einsum("nij,knj->ki", data.system.G, forces)
         else:
             residuals = np.full((self.K, 6), np.nan)
         return TaskErrorResult(
@@ -208,15 +263,5 @@ class TaskError:
             float(objective),
             info,
             "socp",
+            data,
         )
-
-    def solve(self, system: ContactSystem, tasks: TaskSet) -> TaskErrorResult:
-        if system.shape_key != self.shape_key:
-            raise SubproblemError(f"system shape {system.shape_key} != {self.shape_key}")
-        if tasks.size != self.K:
-            raise SubproblemError(f"task set has {tasks.size} wrenches, problem {self.K}")
-        if self.model == "paper":
-            return self._solve_paper(system, tasks)
-        if self.options.direct:
-            return self._solve_direct(system, tasks)
-        return self._solve_cvxpy(system, tasks)
