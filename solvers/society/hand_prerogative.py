@@ -100,7 +100,9 @@ class HandPrerogative:
             q = state.joints[site.finger]
             reach.append(FingerReach(f.jacobian(q), q, f.lower, f.upper, fingertip_motion(p)))
         dofs = tuple(r.dof for r in reach)
-        qp = self._qp.setdefault(dofs, HandStep(dofs, model.settings.qp_options))
+        if dofs not in self._qp:
+            self._qp[dofs] = HandStep(dofs, model.settings.qp_options)
+        qp = self._qp[dofs]
         tv, tw = self.trust_v, self.trust_w
         while tv >= self.min_trust_v:
             H, g = conditioning_model(pts, vals, grads, tv)
@@ -170,7 +172,9 @@ class HandPrerogative:
                 FingerReach(f.jacobian(q), q, f.lower, f.upper, fingertip_motion(f.fingertip(q)))
             )
         dofs = tuple(r.dof for r in reach)
-        qp = self._qp.setdefault(dofs, HandStep(dofs, model.settings.qp_options))
+        if dofs not in self._qp:
+            self._qp[dofs] = HandStep(dofs, model.settings.qp_options)
+        qp = self._qp[dofs]
         tv, tw = self.step_v * 2, self.step_w * 2
         while tv >= self.min_trust_v:
             res = qp.solve(H, g, reach, tv, tw)

@@ -63,7 +63,9 @@ class ObjectPrerogative:
         D = residual_jacobians(current, dG, moving)
         reach = [model.holding.reach(state, i, self.field_floor) for i in moving]
         dofs = tuple(0 if r is None else r.dof for r in reach)
-        qp = self._qp.setdefault(dofs, ObjectMigration(dofs, model.settings.qp_options))
+        if dofs not in self._qp:
+            self._qp[dofs] = ObjectMigration(dofs, model.settings.qp_options)
+        qp = self._qp[dofs]
         while self.trust >= self.min_trust:
             st = qp.solve(current.residuals, D, reach, self.trust)
             model.counter.add(st.info)

@@ -1,5 +1,5 @@
 """Differential inverse kinematics with joint limits: the QP of one iteration
-(subproblem 6) and the iteration itself.
+(subproblem 5) and the iteration itself.
 
 Each iteration solves
 

@@ -1,4 +1,4 @@
-"""Grasp force optimization for the anticipated load (subproblem 7, SOCP).
+"""Grasp force optimization for the anticipated load (subproblem 6, SOCP).
 
 Contact forces whose net wrench is the load the fingers must exert on the object,
 sum_i G_i f_i = w (e.g. w = [0, 0, m g, 0, 0, 0] holds an object of mass m against gravity),

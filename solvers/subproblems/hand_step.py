@@ -1,4 +1,4 @@
-"""Hand-frame step (subproblem 5, QP; paper 2.2.5).
+"""Hand-frame step (subproblem 4, QP; paper 2.2.5).
 
 The hand frame moves by a small twist xi = (v, w) [m, rad], expressed in the palm frame,
 while the contact sites stay where they are on the object; a fingertip at palm-frame point

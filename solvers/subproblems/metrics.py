@@ -1,4 +1,4 @@
-"""Grasp quality metrics of any contact set (subproblem 8).
+"""Grasp quality metrics of any contact set, computed for results (not in the loop).
 
 * ``epsilon``: the Ferrari-Canny L1 metric, the radius of the largest origin-centred ball
   inside the convex hull of every contact's friction-pyramid edge wrenches (unit normal

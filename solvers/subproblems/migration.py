@@ -1,4 +1,4 @@
-"""Object-migration step (subproblem 4, QP; paper 2.2.4).
+"""Object-migration step (subproblem 3, QP; paper 2.2.4).
 
 Tangent-plane steps delta_i = (delta_i1, delta_i2) [m] of the migrating contacts (along
 their t1, t2) that minimize the linearized residual of the task error: holding each task
