@@ -50,6 +50,8 @@ class BasisCapability:
     plus: Array  # (r,)
     minus: Array  # (r,)
     infos: tuple[SolveInfo, ...]
+    plus_forces: Array  # (r, n, 3) forces producing plus_j b_j (0 where unusable)
+    minus_forces: Array  # (r, n, 3) forces producing -minus_j b_j
 
 
 @dataclass(frozen=True)
@@ -148,10 +150,23 @@ class WrenchCapability(
         basis = wrench_space_basis(system)
         plus: list[float] = []
         minus: list[float] = []
+        plus_f: list[Array] = []
+        minus_f: list[Array] = []
         infos: list[SolveInfo] = []
         for j in range(basis.shape[1]):
-            for sign, out in ((1.0, plus), (-1.0, minus)):
+            for sign, out, out_f in ((1.0, plus, plus_f), (-1.0, minus, minus_f)):
                 res = self.solve(system, sign * basis[:, j])
+                ok = res.info.status.usable and res.value > 0
                 out.append(max(res.value, 0.0) if res.info.status.usable else 0.0)
+                out_f.append(res.forces if ok else np.zeros((self.n, 3)))
                 infos.append(res.info)
-        return BasisCapability(basis, np.array(plus), np.array(minus), tuple(infos))
+        r = basis.shape[1]
+        shape = (r, self.n, 3)
+        return BasisCapability(
+            basis,
+            np.array(plus),
+            np.array(minus),
+            tuple(infos),
+            np.array(plus_f).reshape(shape),
+            np.array(minus_f).reshape(shape),
+        )

@@ -6,7 +6,11 @@ inside the friction cones and the fingers' capability sets, with one of two obje
 
 * ``min_internal``: minimize sum_i ||f_i||^2, the least-squeezing balancing forces;
 * ``max_margin``: maximize the friction margin m >= 0, every cone shrunk to
-  ||f_t|| <= mu f_n - m (and f_n >= m), the forces farthest from slipping.
+  ||f_t|| <= mu f_n - m (and f_n >= m), the forces farthest from slipping;
+* ``grip``: the least-squeezing forces that hold: minimize sum_i ||f_i||^2 with every
+  normal force f_n,i >= ``min_normal`` [N] and every force inside the safety cone
+  ||f_t,i|| <= (mu_i / ``safety``) f_n,i (``safety`` >= 1), within the capability sets.
+  With min_normal = 0 and safety = 1 it is ``min_internal``.
 
 ``force_closure`` uses the same machinery without a load or capability: the contacts
 close on the object iff the wrench space has rank 6 and some internal force lies strictly
@@ -15,7 +19,7 @@ inside every cone (the SOCP's margin, under sum f_n <= 1, is positive).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cvxpy as cp
 import numpy as np
@@ -30,7 +34,7 @@ from solvers.subproblems.contact_system import ContactSystem, as_shape_key
 from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
 from solvers.subproblems.subproblem import Subproblem
 
-OBJECTIVES = ("min_internal", "max_margin", "closure")
+OBJECTIVES = ("min_internal", "max_margin", "closure", "grip")
 
 
 @dataclass(frozen=True)
@@ -39,6 +43,15 @@ class GraspForceData:
 
     system: ContactSystem
     load: Array  # (6,) w, the net wrench the fingers exert on the object
+    min_normal: float = 0.0  # [N] least normal force per contact (``grip``)
+    safety: float = 1.0  # friction safety factor: cones of mu / safety (``grip``)
+
+    @property
+    def cone_system(self) -> ContactSystem:
+        """The system whose friction cones the forces must lie in (mu / safety)."""
+        if self.safety == 1.0:
+            return self.system
+        return replace(self.system, friction=self.system.friction / self.safety)
 
 
 @dataclass(frozen=True)
@@ -60,6 +73,7 @@ class GraspForceProgram:
     g_blocks: tuple[int, ...]
     forces: DirectForceSet
     offset: int
+    normal_row: int | None = None  # grip: the first of the rows f_n,i - min_normal >= 0
 
 
 @dataclass(frozen=True)
@@ -71,6 +85,7 @@ class GraspForceForm:
     w: cp.Parameter
     f: list[cp.Variable]
     margin: cp.Variable
+    min_normal: cp.Parameter
 
 
 class GraspForceOptimization(
@@ -94,17 +109,28 @@ class GraspForceOptimization(
 
     @property
     def _uses_margin(self) -> bool:
-        return self.objective != "min_internal"
+        return self.objective in ("max_margin", "closure")
 
     def validate(
-        self, system: ContactSystem, load: ArrayLike = (0, 0, 0, 0, 0, 0)
+        self,
+        system: ContactSystem,
+        load: ArrayLike = (0, 0, 0, 0, 0, 0),
+        min_normal: float = 0.0,
+        safety: float = 1.0,
     ) -> GraspForceData:
+        """``min_normal`` [N] and ``safety`` apply to the ``grip`` objective only."""
         if system.shape_key != self.shape_key:
             raise SubproblemError(f"system shape {system.shape_key} != {self.shape_key}")
         w = np.asarray(load, dtype=float)
         if w.shape != (6,) or not np.all(np.isfinite(w)):
             raise SubproblemError("a load must be 6 finite numbers")
-        return GraspForceData(system, w)
+        if not (np.isfinite(min_normal) and min_normal >= 0):
+            raise SubproblemError(f"min_normal must be finite and >= 0, got {min_normal!r}")
+        if not (np.isfinite(safety) and safety >= 1):
+            raise SubproblemError(f"the friction safety factor must be >= 1, got {safety!r}")
+        if self.objective != "grip" and (min_normal != 0.0 or safety != 1.0):
+            raise SubproblemError("min_normal and safety belong to the 'grip' objective")
+        return GraspForceData(system, w, float(min_normal), float(safety))
 
     # --- direct path --------------------------------------------------------------------
     def build_direct(self) -> GraspForceProgram:
@@ -129,18 +155,23 @@ class GraspForceOptimization(
             margin_col=0 if m else None,
             capability=self.objective != "closure",
         )
-        if self.objective == "min_internal":
+        normal_row = None
+        if self.objective == "grip":  # min_normal - f_n,i <= 0, i.e. b - A x >= 0
+            normal_row = p.rows("nonneg", n)
+            for i in range(n):
+                constants.append((p.a_block(normal_row + i, 3 * i, (1, 1)), [[-1.0]]))
+        if self.objective in ("min_internal", "grip"):
             squares = p.p_block(0, 0, (3 * n, 3 * n))
         p.finalize()
         for block, value in constants:
             p.set_a(block, value)
-        if self.objective == "min_internal":
+        if self.objective in ("min_internal", "grip"):
             p.set_p(squares, 2.0 * np.eye(3 * n))
         else:
             p.q[0] = -1.0
         if self.objective == "closure":
             p.b[norm_row] = 1.0
-        return GraspForceProgram(p, balance_row, g_blocks, fs, m)
+        return GraspForceProgram(p, balance_row, g_blocks, fs, m, normal_row)
 
     def solve_direct(self, data: GraspForceData) -> GraspForces:
         prog = self.program
@@ -148,7 +179,9 @@ class GraspForceOptimization(
         for i in range(self.n):
             p.set_a(prog.g_blocks[i], system.G[i])
         p.b[prog.balance_row : prog.balance_row + 6] = data.load
-        prog.forces.set(system)
+        if prog.normal_row is not None:
+            p.b[prog.normal_row : prog.normal_row + self.n] = -data.min_normal
+        prog.forces.set(data.cone_system)
         sol = p.solve(self.options)
         return self._result(data, sol.x[prog.offset :].reshape(self.n, 3), sol.info)
 
@@ -158,9 +191,12 @@ class GraspForceOptimization(
         w = cp.Parameter(6, name="w")
         f = [cp.Variable(3, name=f"f{i}") for i in range(self.n)]
         m = cp.Variable(name="margin")
+        fmin = cp.Parameter(nonneg=True, name="min_normal")
         cons = [fs.wrench(f) == w]
-        if self.objective == "min_internal":
+        if self.objective in ("min_internal", "grip"):
             cons += fs.constraints(f)
+            if self.objective == "grip":
+                cons += [fi[0] >= fmin for fi in f]
             obj: cp.Minimize | cp.Maximize = cp.Minimize(cp.sum([cp.sum_squares(fi) for fi in f]))
         else:
             cons += fs.constraints(f, margin=m, capability=self.objective != "closure")
@@ -168,14 +204,15 @@ class GraspForceOptimization(
             if self.objective == "closure":
                 cons.append(cp.sum([fi[0] for fi in f]) <= 1)
             obj = cp.Maximize(m)
-        return GraspForceForm(cp.Problem(obj, cons), fs, w, f, m)
+        return GraspForceForm(cp.Problem(obj, cons), fs, w, f, m, fmin)
 
     def build_cvxpy(self) -> cp.Problem:
         return self.cvxpy_form.problem
 
     def assign(self, form: GraspForceForm, data: GraspForceData) -> cp.Problem:
-        form.forces.assign(data.system)
+        form.forces.assign(data.cone_system)
         form.w.value = data.load
+        form.min_normal.value = data.min_normal
         return form.problem
 
     def solve_cvxpy(self, data: GraspForceData) -> GraspForces:

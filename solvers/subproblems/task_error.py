@@ -222,6 +222,13 @@ class TaskError(Subproblem[TaskErrorData, TaskErrorResult, TaskErrorProgram, Tas
         cap = np.where(proj >= 0, bc.plus, bc.minus)
         mag = np.sign(proj) * np.minimum(cap, np.abs(proj))
         residuals = tasks.wrenches - mag @ bc.basis.T
+        # Forces producing sum_j mag_kj b_j: each basis direction's capability forces scaled
+        # by mag / capability (in the projection's sense). They give the migration its
+        # linearization d e_k / ds = -dG f^k, as the SOCP model's forces do.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = np.where(cap > 0, np.abs(mag) / cap, 0.0)  # (K, r)
+        per_dir = np.where((proj >= 0)[:, :, None, None], bc.plus_forces, bc.minus_forces)
+        forces = np.einsum("kr,krnc->knc", scale, per_dir)
         err = float(np.linalg.norm(residuals))
         info = SolveInfo(
             status,
@@ -235,7 +242,7 @@ class TaskError(Subproblem[TaskErrorData, TaskErrorResult, TaskErrorProgram, Tas
         return TaskErrorResult(
             err,
             residuals,
-            np.full((K, self.n, 3), np.nan),
+            forces,
             np.full((K, 6), np.nan),
             err,
             info,
