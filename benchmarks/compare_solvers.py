@@ -48,8 +48,8 @@ LIMIT = 2.0  # [s] per solve: a solver that hangs (HiGHS on some tiny QPs) is cu
 def plan_states(names: list[str]) -> list[tuple[str, ContactSystem, list[PointContact], TaskSet]]:
     """The final contact systems of real plans (workspace models from the settings cache)."""
     from schemas.plan import PlanRequest
-    from service.convert import plan_problem
     from service.examples import examples_dir
+    from service.planning import plan_problem
     from service.settings import get_settings
     from solvers.society.conditioning_agent import ConditioningAgent
 
@@ -313,8 +313,8 @@ def qp_rows(
 
 def whole_plans(names: list[str], socp: list[str]) -> list[dict[str, object]]:
     from schemas.plan import PlanRequest
-    from service.convert import plan_problem
     from service.examples import examples_dir
+    from service.planning import plan_problem
     from service.settings import get_settings
     from solvers.society.conditioning_agent import plan
 

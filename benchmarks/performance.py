@@ -27,8 +27,8 @@ import numpy as np
 from robot_models.registry import load_hand
 from robot_models.workspace import BuildParameters, WorkspaceModel, load_or_build
 from schemas.plan import PlanRequest
-from service.convert import plan_problem
 from service.examples import examples_dir
+from service.planning import plan_problem
 from service.settings import get_settings
 from solvers.society.conditioning_agent import plan
 

@@ -23,8 +23,8 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from schemas.plan import PlanRequest  # noqa: E402
-from service.convert import plan_problem  # noqa: E402
 from service.examples import EXAMPLE_PLANS, examples_dir  # noqa: E402
+from service.planning import plan_problem  # noqa: E402
 from service.settings import get_settings  # noqa: E402
 from solvers.society.conditioning_agent import plan  # noqa: E402
 

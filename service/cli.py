@@ -14,10 +14,10 @@ from pydantic import BaseModel, ValidationError
 
 from robot_models.errors import RobotModelError
 from robot_models.hand import Hand
-from robot_models.registry import arm_entries, hand_entries, load_arm, load_hand
-from robot_models.spec import HandSpec
+from robot_models.registry import arm_entries, hand_entries, hand_spec, load_arm, load_hand
 from robot_models.workspace import BuildParameters, load_or_build
-from service.examples import EXAMPLE_PLANS, examples_dir
+from service.errors import InvalidRequestError
+from service.examples import EXAMPLE_PLANS, MissingExamplesError, examples_dir
 from service.settings import get_settings
 from solvers.errors import SolversError
 
@@ -32,8 +32,7 @@ def _models(args: argparse.Namespace) -> int:
     rows: list[dict[str, object]] = []
     lines: list[str] = []
     for name, entry in sorted(hand_entries().items()):
-        spec = entry.spec
-        assert isinstance(spec, HandSpec)  # hand_entries() holds hand specs only
+        spec = hand_spec(name)
         row: dict[str, object] = {
             "kind": "hand",
             "name": name,
@@ -130,7 +129,7 @@ def _load_request(path: str, model: type[M]) -> M:
 
 def _analyze(args: argparse.Namespace) -> int:
     from schemas.analysis import AnalysisRequest
-    from service.convert import run_analysis
+    from service.planning import run_analysis
 
     request = _load_request(args.request, AnalysisRequest)
     print(run_analysis(request).model_dump_json(indent=2))
@@ -147,9 +146,10 @@ def _progress_line(frac: float, msg: str) -> None:
 
 def _plan(args: argparse.Namespace) -> int:
     from schemas.plan import PlanRequest
-    from service.convert import run_plan
+    from service.planning import check_fingers, run_plan
 
     request = _load_request(args.request, PlanRequest)
+    check_fingers(request)
     settings = get_settings()
     params = BuildParameters(
         resolution=settings.workspace_resolution, samples=settings.workspace_samples
@@ -171,8 +171,8 @@ def _plan(args: argparse.Namespace) -> int:
 
 def _figures(args: argparse.Namespace) -> int:
     from schemas.plan import PlanRequest
-    from service.convert import run_plan
     from service.figures import render
+    from service.planning import run_plan
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -281,7 +281,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.run(args))
-    except (UsageError, RobotModelError, SolversError) as exc:
+    except (
+        UsageError,
+        MissingExamplesError,
+        InvalidRequestError,
+        RobotModelError,
+        SolversError,
+    ) as exc:
         print(f"grasp-society: error: {exc}", file=sys.stderr)
         return 2
 

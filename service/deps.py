@@ -1,19 +1,69 @@
-"""Dependencies: the heavy shared objects the lifespan created, injected into routes."""
+"""What routes share: the heavy objects the lifespan created (injected), the checks a request
+passes before any work starts, and the one way to run model code off the event loop."""
 
 from __future__ import annotations
 
 import hmac
 import threading
-from typing import Annotated
+from collections.abc import Callable
+from typing import Annotated, ParamSpec, TypeVar
 
 from fastapi import Depends, Header, Request
+from fastapi.concurrency import run_in_threadpool
 
+from robot_models.registry import load_arm
+from schemas.plan import PlanRequest
 from service.jobs import JobRunner
+from service.planning import check_fingers
+from service.problems import ProblemError
 from service.settings import Settings
 from service.store import Store
+from solvers.programs.cvx import installed
 
-# Pinocchio data inside loaded models is not thread-safe: analyses take turns.
+P = ParamSpec("P")
+R = TypeVar("R")
+
+# Pinocchio data inside loaded models is not thread-safe: model work takes turns. The lock is
+# taken in the worker thread (run_locked), never on the event loop: held across an await it
+# would block the loop for the next request that waits on it.
 MODEL_LOCK = threading.Lock()
+
+
+async def run_locked(fn: Callable[P, R], *args: P.args, **kwargs: P.kwargs) -> R:
+    """``fn(*args, **kwargs)`` in the thread pool, holding MODEL_LOCK there."""
+
+    def locked() -> R:
+        with MODEL_LOCK:
+            return fn(*args, **kwargs)
+
+    return await run_in_threadpool(locked)
+
+
+# --- checks ---------------------------------------------------------------------------------
+
+
+def check_solver(name: str) -> None:
+    """A solver name must be one this installation can run (422 listing them otherwise)."""
+    known = sorted(set(installed()) | {"clarabel", "osqp"})
+    if name.lower() not in known:
+        raise ProblemError(
+            422,
+            "Unknown solver",
+            f"solver {name!r} is not installed; installed: {', '.join(known)}",
+            "/problems/unknown-solver",
+        )
+
+
+def check_plan_request(req: PlanRequest) -> None:
+    """Names the request uses must exist (422 otherwise), before any worker starts: its
+    solver, hand and fingers, and arm. The worker trusts this check."""
+    check_solver(req.options.solver)
+    check_fingers(req)
+    if req.arm is not None:
+        load_arm(req.arm)
+
+
+# --- injected objects -----------------------------------------------------------------------
 
 
 def _store(request: Request) -> Store:
@@ -36,8 +86,6 @@ def require_key(request: Request, x_api_key: Annotated[str | None, Header()] = N
     if x_api_key is None or not hmac.compare_digest(
         x_api_key.encode(), expected.get_secret_value().encode()
     ):
-        from service.problems import ProblemError
-
         raise ProblemError(
             401,
             "Unauthorized",

@@ -16,11 +16,13 @@ EXAMPLE_PLANS = (
 )
 
 
+class MissingExamplesError(FileNotFoundError):
+    """The examples/ folder is not installed (it ships with a source checkout only)."""
+
+
 def examples_dir() -> Path:
     """The examples/ folder of the source checkout."""
-    from service.cli import UsageError
-
     here = Path(__file__).resolve().parent.parent / "examples"
     if not here.is_dir():
-        raise UsageError("the examples/ folder is not here: run from a source checkout")
+        raise MissingExamplesError("the examples/ folder is not here: run from a source checkout")
     return here

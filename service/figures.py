@@ -16,7 +16,7 @@ from scipy.spatial import ConvexHull
 from robot_models.hand import Hand
 from robot_models.registry import load_hand
 from schemas.plan import Plan, PlanRequest
-from service.convert import surface_of
+from service.mappers.geometry import surface_of
 
 VIEWS = (("top view (x-y)", 0, 1), ("side view (x-z)", 0, 2))
 

@@ -9,17 +9,20 @@ import contextlib
 import multiprocessing as mp
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from service.errors import FailureKind
 from service.settings import Settings, uploads_folder
 from service.store import Store
-from service.worker import plan_worker
+from service.worker import Failed, Planned, plan_worker
 
 
 @dataclass
 class JobRunner:
     store: Store
     settings: Settings
+    worker: Callable[..., None] = plan_worker  # module-level (the forkserver imports it)
     _sem: asyncio.Semaphore = field(init=False)
     _procs: dict[str, mp.process.BaseProcess] = field(default_factory=dict)
     _tasks: dict[str, asyncio.Task[None]] = field(default_factory=dict)
@@ -27,7 +30,7 @@ class JobRunner:
     def __post_init__(self) -> None:
         self._sem = asyncio.Semaphore(self.settings.workers)
         self._ctx = mp.get_context("forkserver")
-        self._ctx.set_forkserver_preload(["service.worker", "service.convert"])
+        self._ctx.set_forkserver_preload(["service.worker", "service.planning"])
 
     def running(self, job_id: str) -> bool:
         t = self._tasks.get(job_id)
@@ -40,15 +43,17 @@ class JobRunner:
 
     async def _run(self, job_id: str, request_json: str, deadline_s: float) -> None:
         async with self._sem:
-            if self.store.get(job_id) is None or self.store.get(job_id).state == "cancelled":  # type: ignore[union-attr]
+            row = self.store.get(job_id)
+            if row is None or row.state == "cancelled":
                 return
             self.store.set_state(job_id, "running")
             parent, child = self._ctx.Pipe(duplex=False)
             s = self.settings
             proc = self._ctx.Process(
-                target=plan_worker,
+                target=self.worker,
                 args=(
                     child,
+                    job_id,
                     request_json,
                     str(s.cache_dir),
                     s.workspace_samples,
@@ -65,28 +70,32 @@ class JobRunner:
             try:
                 while not parent.poll():
                     if not proc.is_alive() and not parent.poll():
-                        self.store.set_state(
+                        self.store.set_failed(
                             job_id,
-                            "failed",
-                            detail=(f"the worker died (exit code {proc.exitcode})"),
+                            FailureKind.WORKER_DIED,
+                            f"the worker died (exit code {proc.exitcode})",
                         )
                         return
                     if time.monotonic() > limit:
                         proc.kill()
-                        self.store.set_state(
+                        self.store.set_failed(
                             job_id,
-                            "failed",
-                            detail=("the plan ran past its deadline and was stopped"),
+                            FailureKind.DEADLINE,
+                            "the plan ran past its deadline and was stopped",
                         )
                         return
                     await asyncio.sleep(0.01)
-                kind, payload = parent.recv()
-                if kind == "ok":
-                    self.store.set_state(job_id, "done", plan=payload)
+                reply = parent.recv()
+                if isinstance(reply, Planned):
+                    self.store.set_done(job_id, reply.plan, reply.commands)
+                elif isinstance(reply, Failed):
+                    self.store.set_failed(job_id, reply.kind, reply.detail)
                 else:
-                    self.store.set_state(job_id, "failed", detail=payload)
+                    self.store.set_failed(
+                        job_id, FailureKind.INTERNAL, f"the worker answered {type(reply).__name__}"
+                    )
             except (EOFError, OSError):
-                self.store.set_state(job_id, "failed", detail="the worker died")
+                self.store.set_failed(job_id, FailureKind.WORKER_DIED, "the worker died")
             except asyncio.CancelledError:
                 proc.kill()
                 self.store.set_state(job_id, "cancelled", detail="cancelled")

@@ -11,6 +11,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from robot_models.errors import RobotModelError, UnknownModelError
 from schemas.service import InvalidParam, Problem
+from service.errors import InvalidRequestError
 from solvers.errors import SolversError
 
 MEDIA = "application/problem+json"
@@ -80,6 +81,12 @@ def install(app: FastAPI) -> None:
     async def _model(request: Request, exc: RobotModelError) -> JSONResponse:
         return problem_response(
             422, "Invalid model input", str(exc), request, "/problems/invalid-model-input"
+        )
+
+    @app.exception_handler(InvalidRequestError)
+    async def _invalid(request: Request, exc: InvalidRequestError) -> JSONResponse:
+        return problem_response(
+            422, "Invalid request", str(exc), request, "/problems/invalid-request"
         )
 
     @app.exception_handler(SolversError)

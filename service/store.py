@@ -1,6 +1,12 @@
 """The plan and job store: one SQLite file (WAL mode), so a plan fetched after a restart is
-the plan that was computed. Each row is a job: its request, its state, and (once done) the
-plan's JSON."""
+the plan that was computed. Each row is a job: its request, its state, and once done the
+plan's JSON with the hand's command packets beside it (JSON; ``null`` for none), or once
+failed the kind of failure and its reason.
+
+A database file from before the ``commands`` and ``failure`` columns is migrated when it is
+opened: the columns are added, a failed job's kind is read from its stored reason, and a
+done plan's packets stay NULL (built from the plan when first asked for).
+"""
 
 from __future__ import annotations
 
@@ -10,6 +16,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from service.errors import FailureKind
+
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
     id TEXT PRIMARY KEY,
@@ -18,9 +26,22 @@ CREATE TABLE IF NOT EXISTS jobs (
     plan TEXT,
     detail TEXT,
     created REAL NOT NULL,
-    updated REAL NOT NULL
+    updated REAL NOT NULL,
+    commands TEXT,
+    failure TEXT
 )
 """
+# Columns added since the first schema, with the SQL that fills them in an old file.
+MIGRATIONS = {
+    "commands": (),
+    "failure": (
+        f"UPDATE jobs SET failure = CASE "
+        f"WHEN detail LIKE '%deadline%' THEN '{FailureKind.DEADLINE}' "
+        f"WHEN detail LIKE '%died%' OR detail LIKE '%stopped during%' "
+        f"THEN '{FailureKind.WORKER_DIED}' "
+        f"ELSE '{FailureKind.INTERNAL}' END WHERE state = 'failed'",
+    ),
+}
 
 
 @dataclass(frozen=True)
@@ -30,6 +51,8 @@ class JobRow:
     request: str
     plan: str | None
     detail: str | None
+    commands: str | None  # the hand's packets (JSON); None: not kept (an older plan)
+    failure: FailureKind | None
 
 
 class Store:
@@ -41,23 +64,40 @@ class Store:
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")
             self._db.execute(SCHEMA)
+            self._migrate()
+
+    def _migrate(self) -> None:
+        have = {row[1] for row in self._db.execute("PRAGMA table_info(jobs)")}
+        for column, fill in MIGRATIONS.items():
+            if column in have:
+                continue
+            self._db.execute("BEGIN")
+            self._db.execute(f"ALTER TABLE jobs ADD COLUMN {column} TEXT")
+            for sql in fill:
+                self._db.execute(sql)
+            self._db.execute("COMMIT")
 
     def recover(self) -> int:
         """After a restart no worker runs: jobs left queued or running failed with it."""
         with self._lock:
             cur = self._db.execute(
                 "UPDATE jobs SET state='failed', detail='the server stopped during the job', "
-                "updated=? WHERE state IN ('queued', 'running')",
-                (time.time(),),
+                "failure=?, updated=? WHERE state IN ('queued', 'running')",
+                (FailureKind.WORKER_DIED.value, time.time()),
             )
             return cur.rowcount
 
     def get(self, job_id: str) -> JobRow | None:
         with self._lock:
             row = self._db.execute(
-                "SELECT id, state, request, plan, detail FROM jobs WHERE id=?", (job_id,)
+                "SELECT id, state, request, plan, detail, commands, failure FROM jobs WHERE id=?",
+                (job_id,),
             ).fetchone()
-        return None if row is None else JobRow(*row)
+        if row is None:
+            return None
+        job_id, state, request, plan, detail, commands, failure = row
+        kind = None if failure is None else FailureKind(failure)
+        return JobRow(job_id, state, request, plan, detail, commands, kind)
 
     def create(self, job_id: str, request: str) -> None:
         now = time.time()
@@ -65,17 +105,50 @@ class Store:
             self._db.execute(
                 "INSERT INTO jobs (id, state, request, created, updated) VALUES (?, 'queued', ?, "
                 "?, ?) ON CONFLICT(id) DO UPDATE SET state='queued', plan=NULL, detail=NULL, "
-                "updated=excluded.updated",
+                "commands=NULL, failure=NULL, updated=excluded.updated",
                 (job_id, request, now, now),
             )
 
-    def set_state(
-        self, job_id: str, state: str, plan: str | None = None, detail: str | None = None
+    def set_state(self, job_id: str, state: str, detail: str | None = None) -> None:
+        """A job's new state (queued, running, cancelled) with its reason."""
+        self._set(job_id, state, None, None, detail, None)
+
+    def set_done(self, job_id: str, plan: str, commands: str) -> None:
+        """The job's plan (JSON) and its hand's packets (JSON)."""
+        self._set(job_id, "done", plan, commands, None, None)
+
+    def set_failed(self, job_id: str, kind: FailureKind, detail: str) -> None:
+        self._set(job_id, "failed", None, None, detail, kind)
+
+    def set_commands(self, job_id: str, commands: str) -> None:
+        """Keep the packets built for a plan stored before packets were kept."""
+        with self._lock:
+            self._db.execute(
+                "UPDATE jobs SET commands=? WHERE id=? AND commands IS NULL", (commands, job_id)
+            )
+
+    def _set(
+        self,
+        job_id: str,
+        state: str,
+        plan: str | None,
+        commands: str | None,
+        detail: str | None,
+        failure: FailureKind | None,
     ) -> None:
         with self._lock:
             self._db.execute(
-                "UPDATE jobs SET state=?, plan=COALESCE(?, plan), detail=?, updated=? WHERE id=?",
-                (state, plan, detail, time.time(), job_id),
+                "UPDATE jobs SET state=?, plan=COALESCE(?, plan), commands=COALESCE(?, commands), "
+                "detail=?, failure=?, updated=? WHERE id=?",
+                (
+                    state,
+                    plan,
+                    commands,
+                    detail,
+                    None if failure is None else failure.value,
+                    time.time(),
+                    job_id,
+                ),
             )
 
     def close(self) -> None:

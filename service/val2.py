@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
+from robot_models.arrays import Array
+from solvers.society.commands import ArmCommand
 
-from schemas.commands import ArmCommandOut
 
-
-def oat(R: np.ndarray) -> tuple[float, float, float]:
+def oat(R: Array) -> tuple[float, float, float]:
     """Z-Y-Z Euler angles (o, a, t) [deg] with R = Rz(o) Ry(a) Rz(t)."""
     a = math.atan2(math.hypot(R[0, 2], R[1, 2]), R[2, 2])
     if abs(math.sin(a)) < 1e-9:  # a = 0 or 180: o and t combine; put it all in o
@@ -27,21 +26,21 @@ def oat(R: np.ndarray) -> tuple[float, float, float]:
     return math.degrees(o), math.degrees(a), math.degrees(t)
 
 
-def trans(T: np.ndarray) -> str:
+def trans(T: Array) -> str:
     o, a, t = oat(T[:3, :3])
     x, y, z = (1000 * T[:3, 3]).tolist()
     return f"TRANS({x:.2f}, {y:.2f}, {z:.2f}, {o:.3f}, {a:.3f}, {t:.3f})"
 
 
-def program(plan_id: str, arm: ArmCommandOut, approach_flange: np.ndarray) -> str:
-    """A VAL II program for the arm packet; ``approach_flange`` is the flange at approach."""
-    grasp = np.array(arm.flange_pose.matrix).reshape(4, 4)
+def program(plan_id: str, arm: ArmCommand, approach_flange: Array) -> str:
+    """A VAL II program for the arm's command; ``approach_flange`` is T_base_flange at the
+    approach pose."""
     lines = [
         f".PROGRAM grasp_{plan_id}()",
-        f"    ; grasp-society plan {plan_id}: {arm.name}, flange poses in the base frame",
+        f"    ; grasp-society plan {plan_id}: {arm.arm}, flange poses in the base frame",
         f"    ; reachable: {'yes' if arm.reachable else 'NO - do not run'}",
         f"    SET approach = {trans(approach_flange)}",
-        f"    SET grasp = {trans(grasp)}",
+        f"    SET grasp = {trans(arm.T_base_flange)}",
         "    SPEED 20",
         "    MOVE approach",
         "    BREAK",

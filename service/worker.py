@@ -1,4 +1,6 @@
-"""The planning worker: one process per plan, so a deadline or a cancel can stop it hard."""
+"""The planning worker: one process per plan, so a deadline or a cancel can stop it hard.
+It answers with one message: ``Planned`` (the plan and its hand's packets, JSON) or
+``Failed`` (the kind of failure and a one-line reason)."""
 
 from __future__ import annotations
 
@@ -6,8 +8,23 @@ import os
 import threading
 import time
 import traceback
+from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
+
+from service.errors import FailureKind, failure_kind
+
+
+@dataclass(frozen=True)
+class Planned:
+    plan: str  # the wire Plan, JSON
+    commands: str  # the hand's packets, JSON (null: none)
+
+
+@dataclass(frozen=True)
+class Failed:
+    kind: FailureKind
+    detail: str
 
 
 def _watch(server_pid: int) -> None:
@@ -24,6 +41,7 @@ def _watch(server_pid: int) -> None:
 
 def plan_worker(
     conn: Connection,
+    plan_id: str,
     request_json: str,
     cache_dir: str,
     samples: int,
@@ -31,24 +49,27 @@ def plan_worker(
     server_pid: int | None = None,
     uploads_dir: str | None = None,
 ) -> None:
-    """Run one plan; send ("ok", plan JSON) or ("error", one-line reason) and exit."""
+    """Plan the request (already checked by the route) and send Planned or Failed; exit."""
     if server_pid is not None:
         threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
+    reply: Planned | Failed
     try:
         from robot_models.registry import add_spec_dir
         from robot_models.workspace import BuildParameters
+        from schemas.plan import PlanRequest
+        from service.mappers.commands import stored_hand_commands
+        from service.planning import plan_grasp
 
         if uploads_dir is not None:
             add_spec_dir(Path(uploads_dir))
-        from schemas.plan import PlanRequest
-        from service.convert import run_plan
-
         req = PlanRequest.model_validate_json(request_json)
         params = BuildParameters(resolution=resolution, samples=samples)
-        plan = run_plan(req, Path(cache_dir), params)
-        conn.send(("ok", plan.model_dump_json()))
+        planned = plan_grasp(req, plan_id, Path(cache_dir), params)
+        reply = Planned(planned.plan.model_dump_json(), stored_hand_commands(planned.hand_commands))
     except Exception as exc:  # reported to the job, never raised in the server
         last = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        conn.send(("error", last))
+        reply = Failed(failure_kind(exc), last)
+    try:
+        conn.send(reply)
     finally:
         conn.close()

@@ -13,7 +13,7 @@ from robot_models.surfaces import Cylinder, Sphere
 from robot_models.transforms import pose_matrix
 from schemas.analysis import AnalysisRequest
 from service.cli import main
-from service.convert import run_analysis
+from service.planning import run_analysis
 from solvers.programs.status import SolveStatus
 from solvers.society.analysis import TaskSpec, analyze_hand, analyze_points
 from tests.test_cli import run

@@ -11,8 +11,9 @@ import pytest
 from robot_models.registry import load_hand
 from schemas.analysis import AnalysisRequest
 from schemas.plan import Plan, PlanRequest
-from service.convert import run_analysis, run_plan, surface_of
 from service.examples import EXAMPLE_PLANS, examples_dir
+from service.mappers.geometry import surface_of
+from service.planning import run_analysis, run_plan
 from tests.test_cli import run
 
 EXAMPLES = examples_dir()
@@ -285,7 +286,7 @@ def test_a_solver_fault_falls_back_to_the_second_solver(monkeypatch) -> None:
         return sol
 
     monkeypatch.setattr(conic.ConicProgram, "solve", flaky)
-    from service.convert import plan_problem
+    from service.planning import plan_problem
     from solvers.society.conditioning_agent import ConditioningAgent
 
     agent = ConditioningAgent(plan_problem(request("fig4_two_sites"), None))

@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import httpx
@@ -102,6 +103,19 @@ def test_figure_is_a_png(server, fig5) -> None:
     r = httpx.get(server.url + fig5.headers["location"] + "/figure.png", timeout=60)
     assert r.status_code == 200 and r.headers["content-type"] == "image/png"
     assert r.content[:8] == b"\x89PNG\r\n\x1a\n" and len(r.content) > 10_000
+
+
+def test_overlapping_figure_and_commands_requests_all_answer(server, fig5) -> None:
+    """Two figure and two commands requests at once complete: the model lock is taken in
+    the worker thread, never held on the event loop across an await (that deadlocked)."""
+    loc = server.url + fig5.headers["location"]
+    paths = ["/figure.png", "/commands", "/figure.png", "/commands?format=val2&arm=ur5"]
+
+    def get(path: str) -> int:
+        return httpx.get(loc + path, timeout=60).status_code
+
+    with ThreadPoolExecutor(len(paths)) as ex:
+        assert list(ex.map(get, paths)) == [200] * len(paths)
 
 
 def test_analysis(server) -> None:

@@ -15,11 +15,12 @@ from robot_models.registry import (
     ModelEntry,
     arm_entries,
     hand_entries,
+    hand_spec,
     load_arm,
     load_hand,
     refresh,
 )
-from robot_models.spec import ArmSpec, HandSpec, parse_spec
+from robot_models.spec import HandSpec, parse_spec
 from robot_models.urdf import check_mesh_references, screen_urdf
 from schemas.service import ArmInfo, FingerInfo, HandInfo
 from service.deps import SettingsDep, WriteAccess
@@ -31,8 +32,7 @@ router = APIRouter(prefix="/v1/models", tags=["models"], responses=PROBLEM_RESPO
 
 
 def _hand(name: str, entry: ModelEntry) -> HandInfo:
-    spec = entry.spec
-    assert isinstance(spec, HandSpec)
+    spec = hand_spec(name)
     fingers = None
     if entry.available:
         hand = load_hand(name)
@@ -75,7 +75,6 @@ async def get_hand(name: str) -> HandInfo:
 async def list_arms() -> list[ArmInfo]:
     out = []
     for name, entry in sorted(arm_entries().items()):
-        assert isinstance(entry.spec, ArmSpec)
         joints = list(load_arm(name).joint_names) if entry.available else None
         out.append(
             ArmInfo(
@@ -145,9 +144,10 @@ async def upload_hand(
         raise ProblemError(409, "Name taken", f"a model named {name!r} exists already")
     folder = uploads_folder(settings)
     mapping = {**mapping, "kind": "hand", "urdf": f"{name}.urdf"}
-    hand_spec = parse_spec(mapping, source_dir=folder)  # SpecError: 422
-    assert isinstance(hand_spec, HandSpec)
-    hand = Hand(text, hand_spec)  # frames the spec names must exist: 422 otherwise
+    parsed = parse_spec(mapping, source_dir=folder)  # SpecError: 422
+    if not isinstance(parsed, HandSpec):  # the kind is set to "hand" above
+        raise ProblemError(422, "Invalid spec", "the spec is not a hand's")
+    hand = Hand(text, parsed)  # frames the spec names must exist: 422 otherwise
     try:
         HandClearance(hand)
     except Exception as exc:

@@ -6,16 +6,17 @@ from __future__ import annotations
 from typing import Annotated, Literal, cast
 
 from fastapi import APIRouter, Header, Query, Response
-from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, PlainTextResponse
 
-from robot_models.registry import load_arm, load_hand
 from schemas.commands import Commands
 from schemas.plan import Plan, PlanRequest
 from schemas.service import Job
-from service.deps import MODEL_LOCK, RunnerDep, StoreDep, WriteAccess
+from service import planning
+from service.deps import RunnerDep, StoreDep, WriteAccess, check_plan_request, run_locked
+from service.errors import FAILURE_STATUS, FailureKind
+from service.mappers.commands import hand_commands_of, stored_hand_commands
 from service.problems import PROBLEM_RESPONSES, ProblemError
-from service.store import JobRow
+from service.store import JobRow, Store
 
 router = APIRouter(prefix="/v1/plans", tags=["plans"], responses=PROBLEM_RESPONSES)
 
@@ -24,53 +25,40 @@ def _location(plan_id: str) -> str:
     return f"/v1/plans/{plan_id}"
 
 
+def _row(store: Store, plan_id: str) -> JobRow:
+    row = store.get(plan_id)
+    if row is None:
+        raise ProblemError(404, "No such plan", f"no plan {plan_id!r}")
+    return row
+
+
 def _job(row: JobRow) -> Job:
     state = cast(Literal["queued", "running", "done", "failed", "cancelled"], row.state)
     return Job(id=row.id, state=state, location=_location(row.id), detail=row.detail)
 
 
-def check_solver(name: str) -> None:
-    """A solver name must be one this installation can run (422 listing them otherwise)."""
-    from solvers.programs.cvx import installed
-
-    known = sorted(set(installed()) | {"clarabel", "osqp"})
-    if name.lower() not in known:
-        raise ProblemError(
-            422,
-            "Unknown solver",
-            f"solver {name!r} is not installed; installed: {', '.join(known)}",
-            "/problems/unknown-solver",
-        )
+def _accepted(row: JobRow) -> JSONResponse:
+    """202: the job to poll."""
+    return JSONResponse(
+        _job(row).model_dump(), status_code=202, headers={"Location": _location(row.id)}
+    )
 
 
-def _check(req: PlanRequest) -> None:
-    """Names the request uses must exist (422 otherwise), before any worker starts."""
-    check_solver(req.options.solver)
-    if req.hand is not None:
-        hand = load_hand(req.hand)
-        for f in req.fingers:
-            hand.finger(f)
-    if req.arm is not None:
-        load_arm(req.arm)
-
-
-def _done(row: JobRow) -> Response:
-    assert row.plan is not None  # stored as validated Plan JSON: served as it is
+def _created(plan_id: str, plan_json: str) -> Response:
+    """201: the plan, stored as validated Plan JSON and served as it is."""
     return Response(
-        row.plan,
+        plan_json,
         status_code=201,
         media_type="application/json",
-        headers={"Location": _location(row.id)},
+        headers={"Location": _location(plan_id)},
     )
 
 
 def _failure(row: JobRow) -> ProblemError:
     if row.state == "cancelled":
         return ProblemError(410, "Plan cancelled", row.detail, "/problems/cancelled")
-    deadline = "deadline" in (row.detail or "")
-    return ProblemError(
-        504 if deadline else 500, "Plan failed", row.detail, "/problems/plan-failed"
-    )
+    status = FAILURE_STATUS[row.failure or FailureKind.INTERNAL]
+    return ProblemError(status, "Plan failed", row.detail, "/problems/plan-failed")
 
 
 @router.post(
@@ -90,31 +78,25 @@ async def create_plan(
     prefer: Annotated[str | None, Header()] = None,
 ) -> Response:
     """Plan a grasp. Identical requests give the same plan id (plans are deterministic)."""
-    from service.convert import plan_id
-
-    _check(req)
-    pid = plan_id(req)
+    check_plan_request(req)
+    request_json = req.model_dump_json()
+    pid = planning.plan_id(request_json)
     row = store.get(pid)
-    asynchronous = prefer is not None and "respond-async" in prefer.lower()
-    if row is not None and row.state == "done":
-        return _done(row)
+    if row is not None and row.state == "done" and row.plan is not None:
+        return _created(pid, row.plan)
     if row is None or not runner.running(pid):
-        store.create(pid, req.model_dump_json())
-        task = runner.submit(pid, req.model_dump_json(), req.options.deadline_s)
+        store.create(pid, request_json)
+        task = runner.submit(pid, request_json, req.options.deadline_s)
     else:
         task = None
+    asynchronous = prefer is not None and "respond-async" in prefer.lower()
     if asynchronous or task is None:
-        row = store.get(pid)
-        assert row is not None
-        return JSONResponse(
-            _job(row).model_dump(), status_code=202, headers={"Location": _location(pid)}
-        )
+        return _accepted(_row(store, pid))
     await task
-    row = store.get(pid)
-    assert row is not None
-    if row.state != "done":
+    row = _row(store, pid)
+    if row.state != "done" or row.plan is None:
         raise _failure(row)
-    return _done(row)
+    return _created(pid, row.plan)
 
 
 @router.get(
@@ -126,16 +108,11 @@ async def create_plan(
     },
 )
 async def get_plan(plan_id: str, store: StoreDep) -> Response:
-    row = store.get(plan_id)
-    if row is None:
-        raise ProblemError(404, "No such plan", f"no plan {plan_id!r}")
-    if row.state == "done":
-        assert row.plan is not None
+    row = _row(store, plan_id)
+    if row.state == "done" and row.plan is not None:
         return Response(row.plan, media_type="application/json")
     if row.state in ("queued", "running"):
-        return JSONResponse(
-            _job(row).model_dump(), status_code=202, headers={"Location": _location(plan_id)}
-        )
+        return _accepted(row)
     raise _failure(row)
 
 
@@ -144,23 +121,34 @@ async def get_plan(plan_id: str, store: StoreDep) -> Response:
 )
 async def delete_plan(plan_id: str, store: StoreDep, runner: RunnerDep) -> Job:
     """Cancel a queued or running plan (its worker is stopped); a finished plan stays."""
-    row = store.get(plan_id)
-    if row is None:
-        raise ProblemError(404, "No such plan", f"no plan {plan_id!r}")
+    row = _row(store, plan_id)
     if row.state in ("queued", "running"):
         runner.cancel(plan_id)
-        row = store.get(plan_id)
-        assert row is not None
+        row = _row(store, plan_id)
     return _job(row)
 
 
-def _plan_of(store: StoreDep, plan_id: str) -> tuple[Plan, PlanRequest]:
-    row = store.get(plan_id)
-    if row is None:
-        raise ProblemError(404, "No such plan", f"no plan {plan_id!r}")
+def _stored(store: Store, plan_id: str) -> tuple[JobRow, str]:
+    """A done plan's row and its JSON (404, 409 otherwise)."""
+    row = _row(store, plan_id)
     if row.state != "done" or row.plan is None:
         raise ProblemError(409, "Plan not ready", f"plan {plan_id!r} is {row.state}")
-    return Plan.model_validate_json(row.plan), PlanRequest.model_validate_json(row.request)
+    return row, row.plan
+
+
+def _packets(
+    store: Store, row: JobRow, plan_json: str, arm: str | None
+) -> tuple[Plan, planning.Packets]:
+    """The stored plan and its packets; the arm is the query's, else the request's, else
+    the PUMA 560 (an unknown arm: 422)."""
+    plan = Plan.model_validate_json(plan_json)
+    arm_name = arm or PlanRequest.model_validate_json(row.request).arm or "puma560"
+    if row.commands is None:  # a plan stored before packets were kept beside it
+        hand = planning.legacy_hand_commands(plan)
+        store.set_commands(row.id, stored_hand_commands(hand))
+    else:
+        hand = hand_commands_of(row.commands)
+    return plan, planning.packets(plan, hand, arm_name)
 
 
 @router.get(
@@ -181,19 +169,22 @@ async def get_plan_commands(
     arm: Annotated[str | None, Query(max_length=64)] = None,
 ) -> Response:
     """Arm and hand command packets; the arm is the request's (PUMA 560 if it named none)."""
-    from service.convert import commands_out
     from service.val2 import program
 
-    plan, req = _plan_of(store, plan_id)
-    arm_name = arm or req.arm or "puma560"
-    load_arm(arm_name)  # 422 for an unknown arm
-    with MODEL_LOCK:
-        commands, approach = await run_in_threadpool(commands_out, plan, arm_name)
+    row, plan_json = _stored(store, plan_id)
+    plan, packets = await run_locked(_packets, store, row, plan_json, arm)
     if format == "val2":
-        if commands.arm is None or approach is None:
+        if packets.arm is None or packets.approach_flange is None:
             raise ProblemError(409, "No arm motion", "the plan has no hand pose")
-        return PlainTextResponse(program(plan.id, commands.arm, approach))
-    return JSONResponse(commands.model_dump(mode="json"))
+        return PlainTextResponse(program(plan.id, packets.arm, packets.approach_flange))
+    return JSONResponse(packets.commands.model_dump(mode="json"))
+
+
+def _figure(plan_json: str, request_json: str, plan_id: str) -> bytes:
+    from service.figures import render
+
+    plan = Plan.model_validate_json(plan_json)
+    return render(PlanRequest.model_validate_json(request_json), plan, plan_id)
 
 
 @router.get(
@@ -203,9 +194,6 @@ async def get_plan_commands(
     response_class=Response,
 )
 async def get_plan_figure(plan_id: str, store: StoreDep) -> Response:
-    from service.figures import render
-
-    plan, req = _plan_of(store, plan_id)
-    with MODEL_LOCK:
-        png = await run_in_threadpool(render, req, plan, plan_id)
+    row, plan_json = _stored(store, plan_id)
+    png = await run_locked(_figure, plan_json, row.request, plan_id)
     return Response(png, media_type="image/png")

@@ -1,0 +1,227 @@
+"""The service's use cases, computed from domain objects: plan a grasp (and the hand's
+command packets, kept beside the plan), analyse a grasp, and the packets of a stored plan
+(the arm's depends on the arm asked for, so it is computed when asked). Models are loaded
+here; wire types are mapped by ``service.mappers``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from robot_models.arrays import Array
+from robot_models.hand import Hand
+from robot_models.registry import load_arm, load_hand
+from robot_models.workspace import BuildParameters, Progress, load_or_build
+from schemas.analysis import Analysis, AnalysisRequest
+from schemas.commands import Commands, HandCommandOut
+from schemas.plan import Plan, PlanRequest
+from service.errors import InvalidRequestError
+from service.mappers.analysis import analysis_out, solver_options, task_of
+from service.mappers.commands import arm_command_out, hand_command_out
+from service.mappers.geometry import pose_out_to_matrix, pose_to_matrix, surface_of
+from service.mappers.plan import plan_out, plan_problem_of
+from solvers.society import conditioning_agent
+from solvers.society.analysis import analyze_hand, analyze_points
+from solvers.society.commands import (
+    DEFAULT_MOUNT,
+    ArmCommand,
+    FingerCommand,
+    arm_command,
+    finger_command,
+)
+from solvers.society.evaluation import HandPlacement
+from solvers.society.plan import GraspPlan, PlanProblem
+
+APPROACH_DISTANCE = 0.05  # [m] the palm backs off this far along its -x axis to approach
+# The VAL II program's approach flange has always used this inverse of the mount (it differs
+# from robot_models.transforms.inverse in the signs of zeros only); kept for identical text.
+_T_PALM_FLANGE = np.linalg.inv(DEFAULT_MOUNT)
+
+
+def plan_id(request_json: str) -> str:
+    """Deterministic: the same request (its JSON) gives the same id, and the same plan."""
+    return hashlib.sha256(request_json.encode()).hexdigest()[:16]
+
+
+def check_fingers(req: PlanRequest) -> None:
+    """The request's hand exists and has its fingers (a RobotModelError otherwise)."""
+    if req.hand is not None:
+        hand = load_hand(req.hand)
+        for f in req.fingers:
+            hand.finger(f)
+
+
+# --- plan -----------------------------------------------------------------------------------
+
+
+def plan_problem(
+    req: PlanRequest,
+    cache_dir: Path | None,
+    params: BuildParameters | None = None,
+    progress: Progress | None = None,
+) -> PlanProblem:
+    """The domain problem of a request: its hand loaded, the fingers' workspace models loaded
+    from ``cache_dir`` or built (``progress`` hears of builds)."""
+    surface = surface_of(req.object)
+    hand = load_hand(req.hand) if req.hand is not None else None
+    workspaces = (
+        {}
+        if hand is None
+        else {f: load_or_build(hand, f, cache_dir, params, progress) for f in req.fingers}
+    )
+    return plan_problem_of(req, surface, hand, workspaces)
+
+
+@dataclass(frozen=True)
+class PlannedGrasp:
+    """A plan in its wire form, and its hand's command packets (None: no hand pose)."""
+
+    plan: Plan
+    hand_commands: HandCommandOut | None
+
+
+def finger_commands(hand: Hand, result: GraspPlan) -> tuple[FingerCommand, ...] | None:
+    """Each site-holding finger's packet (palm frame) from the plan's contact reports and
+    final joints; None when the plan has no hand pose."""
+    state = result.state
+    if state.T_world_palm is None:
+        return None
+    T_world_palm = np.array(state.T_world_palm, dtype=float)
+    placement = HandPlacement(hand, T_world_palm, state.joints)
+    out = []
+    for c in result.evaluation.contacts:
+        if c.finger is None:  # a point contact: no finger to command
+            continue
+        # An unbalanced grasp has NaN forces; commanded as 0 as before (a later issue
+        # changes this).
+        force = np.where(np.isfinite(c.force), c.force, 0.0)
+        out.append(
+            finger_command(
+                hand,
+                c.finger,
+                np.array(placement.q(c.finger), dtype=float),
+                T_world_palm,
+                np.array(c.position, dtype=float),
+                np.array(c.normal, dtype=float),
+                force,
+            )
+        )
+    return tuple(out)
+
+
+def plan_grasp(
+    req: PlanRequest,
+    pid: str,
+    cache_dir: Path | None,
+    params: BuildParameters | None = None,
+    progress: Progress | None = None,
+) -> PlannedGrasp:
+    """Plan the request (its id ``pid``); with a hand, also the hand's command packets."""
+    problem = plan_problem(req, cache_dir, params, progress)
+    result = conditioning_agent.plan(problem)
+    hand_commands = None
+    if problem.hand is not None:
+        fingers = finger_commands(problem.hand, result)
+        if fingers is not None:
+            hand_commands = hand_command_out(problem.hand.name, fingers)
+    return PlannedGrasp(plan_out(pid, req, result), hand_commands)
+
+
+def run_plan(
+    req: PlanRequest,
+    cache_dir: Path | None,
+    params: BuildParameters | None = None,
+    progress: Progress | None = None,
+) -> Plan:
+    """A plan request in, the plan out (wire types). ``progress`` hears of workspace-model
+    builds (the first plan of a hand builds them)."""
+    result = conditioning_agent.plan(plan_problem(req, cache_dir, params, progress))
+    return plan_out(plan_id(req.model_dump_json()), req, result)
+
+
+# --- analysis -------------------------------------------------------------------------------
+
+
+def run_analysis(req: AnalysisRequest) -> Analysis:
+    """Evaluate the grasp the request gives: by points, or by a hand's fingertips."""
+    surface = surface_of(req.object)
+    task = task_of(req.task)
+    options = solver_options(req.options)
+    fingers = [c.finger for c in req.contacts if c.finger is not None]
+    if not fingers:
+        points = np.array([c.position for c in req.contacts], dtype=float)
+        result = analyze_points(
+            surface,
+            points,
+            req.friction,
+            task,
+            force_limit=req.force_limit or 1.0,
+            options=options,
+            error_model=req.options.error_model,
+        )
+    else:
+        if req.hand is None or req.hand_pose is None:
+            raise InvalidRequestError("contacts given by finger need 'hand' and 'hand_pose'")
+        result = analyze_hand(
+            surface,
+            load_hand(req.hand),
+            pose_to_matrix(req.hand_pose),
+            req.joints,
+            fingers,
+            req.friction,
+            task,
+            capability=req.options.capability,
+            options=options,
+            error_model=req.options.error_model,
+        )
+    return analysis_out(result, options.solver)
+
+
+# --- packets of a stored plan ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Packets:
+    """A stored plan's packets; with an arm also its command and the flange's approach pose
+    T_base_flange at approach (what a VAL II program moves to first)."""
+
+    commands: Commands
+    arm: ArmCommand | None = None
+    approach_flange: Array | None = None
+
+
+def packets(plan: Plan, hand_commands: HandCommandOut | None, arm_name: str) -> Packets:
+    """The stored hand packets, and the arm's for the stored hand pose (the arm is loaded
+    first: an unknown one is a RobotModelError even when the plan has no hand pose)."""
+    arm = load_arm(arm_name)
+    if hand_commands is None or plan.hand_pose is None:
+        return Packets(Commands(plan_id=plan.id, arm=None, hand=None))
+    ac = arm_command(arm, pose_out_to_matrix(plan.hand_pose), approach_distance=APPROACH_DISTANCE)
+    return Packets(
+        Commands(plan_id=plan.id, arm=arm_command_out(ac), hand=hand_commands),
+        ac,
+        ac.T_base_approach @ _T_PALM_FLANGE,
+    )
+
+
+def legacy_hand_commands(plan: Plan) -> HandCommandOut | None:
+    """The hand packets of a plan stored before packets were kept beside plans, rebuilt from
+    its wire form (joints by name, a null force as 0); new plans never come here."""
+    if plan.hand is None or plan.hand_pose is None:
+        return None
+    hand = load_hand(plan.hand)
+    T = pose_out_to_matrix(plan.hand_pose)
+    joints = {fo.name: fo.joints for fo in plan.fingers}
+    fingers = []
+    for c in plan.contacts:
+        if c.finger is None:
+            continue
+        f = hand.finger(c.finger)
+        q = np.array([joints[c.finger][j] for j in f.joint_names])
+        force = np.array([0.0 if x is None else x for x in c.force])
+        fingers.append(finger_command(hand, c.finger, q, T, c.position, c.normal, force))
+    return hand_command_out(hand.name, fingers)
