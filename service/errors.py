@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-from pydantic import ValidationError
-
 from robot_models.errors import RobotModelError
 from solvers.errors import SolversError
 
@@ -35,7 +33,9 @@ FAILURE_STATUS: dict[FailureKind, int] = {
 
 
 def failure_kind(exc: BaseException) -> FailureKind:
-    """The kind of an exception raised while planning: bad input, or an internal error."""
-    if isinstance(exc, RobotModelError | SolversError | InvalidRequestError | ValidationError):
+    """The kind of an exception raised while planning: bad input, or an internal error (a
+    pydantic ValidationError too: the request was parsed before, so it is a wire model that
+    failed to build from a result)."""
+    if isinstance(exc, RobotModelError | SolversError | InvalidRequestError):
         return FailureKind.INVALID_REQUEST
     return FailureKind.INTERNAL

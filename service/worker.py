@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
 
-from service.errors import FailureKind, failure_kind
+from service.errors import FailureKind, InvalidRequestError, failure_kind
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,8 @@ def plan_worker(
         threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
     reply: Planned | Failed
     try:
+        from pydantic import ValidationError
+
         from robot_models.registry import add_spec_dir
         from robot_models.workspace import BuildParameters
         from schemas.plan import PlanRequest
@@ -62,7 +64,12 @@ def plan_worker(
 
         if uploads_dir is not None:
             add_spec_dir(Path(uploads_dir))
-        req = PlanRequest.model_validate_json(request_json)
+        try:
+            req = PlanRequest.model_validate_json(request_json)
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            where = ".".join(str(p) for p in first["loc"]) or "(body)"
+            raise InvalidRequestError(f"invalid request: {where}: {first['msg']}") from None
         params = BuildParameters(resolution=resolution, samples=samples)
         planned = plan_grasp(req, plan_id, Path(cache_dir), params)
         reply = Planned(planned.plan.model_dump_json(), stored_hand_commands(planned.hand_commands))

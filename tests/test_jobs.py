@@ -42,14 +42,15 @@ def test_every_kind_has_its_status() -> None:
 
 
 def test_exceptions_are_classified_by_type() -> None:
-    """Model, solver and validation errors are the request's fault; anything else internal."""
+    """Model and solver errors are the request's fault; anything else is internal, a
+    ValidationError too (the request was parsed already: a result did not fit the wire)."""
     try:
         PlanRequest.model_validate({})
     except ValidationError as exc:
-        invalid = exc
-    for e in (SpecError("x"), SubproblemError("x"), InvalidRequestError("x"), invalid):
+        wire = exc
+    for e in (SpecError("x"), SubproblemError("x"), InvalidRequestError("x")):
         assert failure_kind(e) is FailureKind.INVALID_REQUEST
-    for e in (RuntimeError("deadline"), KeyError("x"), ZeroDivisionError()):
+    for e in (RuntimeError("deadline"), KeyError("x"), wire):
         assert failure_kind(e) is FailureKind.INTERNAL  # the word "deadline" means nothing
 
 
@@ -69,6 +70,7 @@ def test_the_worker_sends_invalid_request_for_bad_input() -> None:
     assert "pinky" in reply.detail
     reply = _run_worker("{not json")
     assert isinstance(reply, Failed) and reply.kind is FailureKind.INVALID_REQUEST
+    assert "InvalidRequestError: invalid request: (body): Invalid JSON" in reply.detail
 
 
 def test_the_worker_sends_internal_for_an_unexpected_error(monkeypatch) -> None:
