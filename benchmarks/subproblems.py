@@ -19,8 +19,8 @@ from collections.abc import Callable
 from types import SimpleNamespace
 
 import numpy as np
-from instances import random_grasp, random_reach
 
+from service.solver_comparison.instances import random_grasp, random_reach
 from solvers.programs.status import SolverOptions
 from solvers.subproblems.capability import WrenchCapability
 from solvers.subproblems.grasp_forces import GraspForceOptimization

@@ -214,23 +214,14 @@ def _serve(args: argparse.Namespace) -> int:
 
 
 def _compare_solvers(args: argparse.Namespace) -> int:
-    import importlib.util
+    from service.solver_comparison import run
 
-    bench = examples_dir().parent / "benchmarks"
-    if str(bench) not in sys.path:
-        sys.path.insert(0, str(bench))  # the script's sibling modules (instances.py)
-    path = bench / "compare_solvers.py"
-    spec = importlib.util.spec_from_file_location("compare_solvers", path)
-    if spec is None or spec.loader is None:
-        raise UsageError(f"cannot load {path}")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
     print(
         f"comparing solvers ({'quick' if args.quick else 'full'} run) into {args.out}",
         file=sys.stderr,
         flush=True,
     )
-    print(module.run(Path(args.out), args.quick).read_text())
+    print(run(Path(args.out), args.quick).read_text())
     return 0
 
 

@@ -1,4 +1,5 @@
-"""Random subproblem instances shared by the benchmarks."""
+"""Random subproblem instances: valid grasps of 1 to n contacts and the fingers following
+them (the solver comparison and the benchmarks share them)."""
 
 from __future__ import annotations
 
