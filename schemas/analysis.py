@@ -33,6 +33,14 @@ class Task(WireModel):
     torque_scale: Positive | None = None
 
 
+class Grip(WireModel):
+    """What the grip forces must do besides balancing the load: press every contact with
+    at least ``min_normal_force`` [N], inside the friction cone of mu / ``friction_safety``."""
+
+    min_normal_force: Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)] = 1.0
+    friction_safety: Annotated[float, Field(ge=1, le=100, allow_inf_nan=False)] = 1.5
+
+
 class ContactSpec(WireModel):
     """A contact given by a world point (projected onto the object) or by a finger."""
 
@@ -63,6 +71,8 @@ class AnalysisRequest(WireModel):
         default_factory=dict
     )
     force_limit: Positive | None = None
+    gravity: Vector3 | None = None  # [m/s^2] world frame; (0, 0, -9.81) with object.mass
+    grip: Grip = Field(default_factory=Grip)
     options: AnalysisOptions = Field(default_factory=AnalysisOptions)
 
     @model_validator(mode="after")
@@ -115,9 +125,20 @@ class Metrics(WireModel):
 
 
 class Forces(WireModel):
+    """The grip forces: the least squeeze that balances the load (Omega_T and the object's
+    weight) with every contact pressed by at least ``min_normal_force`` inside its safety
+    cone and each finger within its capability. ``holds`` is False when none exist (the
+    contacts' forces are then null)."""
+
     status: str
-    objective: Literal["min_internal", "max_margin"]
-    margin: Finite | None
+    objective: Literal["min_internal", "max_margin", "grip"]
+    margin: Finite | None  # [N] min_i (mu f_n,i - |f_t,i|) against the true cones
+    holds: bool = False
+    min_normal_force: Finite = 0.0  # [N] the grip's, as asked
+    friction_safety: Finite = 1.0
+    load: Annotated[list[Finite], Field(min_length=6, max_length=6)] = Field(
+        default_factory=lambda: [0.0] * 6
+    )  # what the fingers exert on the object, object frame [N; N m / torque_scale]
 
 
 class SolverFigures(WireModel):

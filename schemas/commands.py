@@ -27,7 +27,7 @@ class FingerCommandOut(WireModel):
     contact: Vector3
     phalange_orientation: Matrix3
     stiffness: Matrix3
-    force: Vector3
+    force: Vector3 | None  # null: no grip forces hold the object (x_cmd is the contact)
     x_cmd: Vector3
     joints: dict[str, Finite]
 

@@ -6,41 +6,45 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
-from schemas.common import Pose, Positive, Vector3, WireModel
+from schemas.common import NonNegative, Pose, Positive, Vector3, WireModel
 
 
 def _origin() -> Pose:
     return Pose(position=[0.0, 0.0, 0.0])
 
 
-class CylinderObject(WireModel):
+class ObjectBase(WireModel):
+    """What every shape has: its pose, and optionally its mass [kg] (the grip forces then
+    carry its weight; its centre of mass is the shape's centre)."""
+
+    pose: Pose = Field(default_factory=_origin)
+    mass: Annotated[NonNegative, Field(le=1000)] | None = None
+
+
+class CylinderObject(ObjectBase):
     """A capped cylinder about its z axis; default the paper's 4 in diameter."""
 
     type: Literal["cylinder"] = "cylinder"
     radius: Positive = 0.0508
     height: Positive = 0.2
-    pose: Pose = Field(default_factory=_origin)
 
 
-class SphereObject(WireModel):
+class SphereObject(ObjectBase):
     type: Literal["sphere"] = "sphere"
     radius: Positive
-    pose: Pose = Field(default_factory=_origin)
 
 
-class EllipsoidObject(WireModel):
+class EllipsoidObject(ObjectBase):
     type: Literal["ellipsoid"] = "ellipsoid"
     semi_axes: Vector3
-    pose: Pose = Field(default_factory=_origin)
 
 
-class BoxObject(WireModel):
+class BoxObject(ObjectBase):
     """A box with rounded edges: half extents [m] and edge radius [m]."""
 
     type: Literal["box"] = "box"
     half_extents: Vector3
     edge_radius: Positive
-    pose: Pose = Field(default_factory=_origin)
 
 
 ObjectModel = Annotated[

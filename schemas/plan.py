@@ -6,7 +6,16 @@ from typing import Annotated, Literal
 
 from pydantic import ConfigDict, Field, model_validator
 
-from schemas.analysis import ConditioningOut, ContactOut, FingerOut, Metrics, SolverFigures, Task
+from schemas.analysis import (
+    ConditioningOut,
+    ContactOut,
+    FingerOut,
+    Forces,
+    Grip,
+    Metrics,
+    SolverFigures,
+    Task,
+)
 from schemas.common import (
     MAX_CONTACTS,
     Finite,
@@ -54,7 +63,9 @@ class PlanOptions(WireModel):
     capability: Literal["ellipsoid", "torque"] = "ellipsoid"
     hand_method: Literal["virtual", "qp"] = "virtual"
     force_limit: Positive | None = None
-    initial_depth: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 1.0
+    # The automatic hand pose's depth (1: fingertips just off the object's near side, 0: the
+    # object's centre at their mean); unset, a few depths are searched (docs/planner.md).
+    initial_depth: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] | None = None
 
 
 class PlanRequest(WireModel):
@@ -91,6 +102,8 @@ class PlanRequest(WireModel):
     )
     task: Task = Field(default_factory=Task)
     friction: Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)] = 0.5
+    gravity: Vector3 | None = None  # [m/s^2] world frame; (0, 0, -9.81) with object.mass
+    grip: Grip = Field(default_factory=Grip)
     initial: Initial = Field(default_factory=Initial)
     options: PlanOptions = Field(default_factory=PlanOptions)
 
@@ -125,13 +138,16 @@ class TrajectoryStep(WireModel):
 
 class Plan(WireModel):
     id: str
-    status: Literal["converged", "stalled", "deadline", "infeasible", "unreachable"]
+    # met: the task is met and grip forces hold the object; best_effort: converged without
+    # that (the best this contact system can do); see docs/planner.md for every status.
+    status: Literal["met", "best_effort", "stalled", "deadline", "infeasible", "unreachable"]
     message: str
     hand: str | None
     hand_pose: PoseOut | None
     contacts: list[ContactOut]
     fingers: list[FingerOut]  # every finger of the hand: site holders first, then idle ones
     metrics: Metrics
+    forces: Forces
     clearance: dict[str, Finite]
     trajectory: list[TrajectoryStep]
     iterations: int

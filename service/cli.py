@@ -24,6 +24,10 @@ from solvers.errors import SolversError
 M = TypeVar("M", bound=BaseModel)
 
 
+# A plan that ends in one of these is written out, and the command exits with 1.
+FAILED_PLAN_STATUSES = ("unreachable", "infeasible", "deadline")
+
+
 class UsageError(Exception):
     """Bad input on the command line: one line on stderr, exit code 2."""
 
@@ -154,7 +158,8 @@ def _plan(args: argparse.Namespace) -> int:
     params = BuildParameters(
         resolution=settings.workspace_resolution, samples=settings.workspace_samples
     )
-    text = run_plan(request, settings.cache_dir, params, _progress_line).model_dump_json(indent=2)
+    plan = run_plan(request, settings.cache_dir, params, _progress_line)
+    text = plan.model_dump_json(indent=2)
     if args.out:
         out = Path(args.out)
         tmp = out.with_name(out.name + ".tmp")
@@ -166,6 +171,9 @@ def _plan(args: argparse.Namespace) -> int:
             raise UsageError(f"cannot write {out}: {exc.strerror}") from exc
     else:
         print(text)
+    if plan.status in FAILED_PLAN_STATUSES:
+        print(f"grasp-society: plan {plan.status}: {plan.message}", file=sys.stderr)
+        return 1
     return 0
 
 

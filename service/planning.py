@@ -96,9 +96,8 @@ def finger_commands(hand: Hand, result: GraspPlan) -> tuple[FingerCommand, ...] 
     for c in result.evaluation.contacts:
         if c.finger is None:  # a point contact: no finger to command
             continue
-        # An unbalanced grasp has NaN forces; commanded as 0 as before (a later issue
-        # changes this).
-        force = np.where(np.isfinite(c.force), c.force, 0.0)
+        # Without grip forces the contact reports none, and the packet commands none.
+        force = np.asarray(c.force, dtype=float) if np.all(np.isfinite(c.force)) else None
         out.append(
             finger_command(
                 hand,
@@ -149,7 +148,7 @@ def run_plan(
 def run_analysis(req: AnalysisRequest) -> Analysis:
     """Evaluate the grasp the request gives: by points, or by a hand's fingertips."""
     surface = surface_of(req.object)
-    task = task_of(req.task)
+    task = task_of(req.task, req.object.mass, req.gravity, req.grip)
     options = solver_options(req.options)
     fingers = [c.finger for c in req.contacts if c.finger is not None]
     if not fingers:
@@ -162,6 +161,7 @@ def run_analysis(req: AnalysisRequest) -> Analysis:
             force_limit=req.force_limit or 1.0,
             options=options,
             error_model=req.options.error_model,
+            grip_limit=req.force_limit,
         )
     else:
         if req.hand is None or req.hand_pose is None:

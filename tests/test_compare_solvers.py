@@ -20,4 +20,4 @@ def test_quick_comparison_writes_results(tmp_path, capsys) -> None:
         assert r["max_violation"] is not None and r["max_violation"] < 1e-6
     assert (out / "results.md").read_text().startswith("| subproblem |")
     assert list(out.glob("time_*.png"))
-    assert all(p["status"] == "converged" for p in doc["plans"])
+    assert all(p["status"] in ("met", "best_effort") for p in doc["plans"])

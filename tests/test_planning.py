@@ -18,7 +18,7 @@ from service.examples import examples_dir
 from service.mappers.commands import hand_command_out, hand_commands_of, stored_hand_commands
 from service.mappers.plan import plan_out
 from solvers.society import conditioning_agent
-from solvers.society.commands import DEFAULT_MOUNT, finger_command
+from solvers.society.commands import DEFAULT_MOUNT
 
 
 def request(name: str) -> PlanRequest:
@@ -56,9 +56,9 @@ def test_hand_packets_from_the_domain_plan_equal_those_rebuilt_from_its_wire_for
     assert hand_commands_of(stored_hand_commands(None)) is None
 
 
-def test_a_nan_force_is_commanded_as_zero(thumb_index) -> None:
-    """An unbalanced grasp's NaN force is commanded as 0 (today's behaviour), so x_cmd is
-    the contact itself."""
+def test_a_contact_without_grip_force_is_commanded_no_force(thumb_index) -> None:
+    """A contact whose grip force does not exist (NaN) is commanded no force: the packet's
+    force is None and x_cmd is the contact itself (no squeeze is invented)."""
     req, result, _ = thumb_index
     hand = load_hand(req.hand)
     ev = result.evaluation
@@ -68,13 +68,9 @@ def test_a_nan_force_is_commanded_as_zero(thumb_index) -> None:
     )
     fingers = planning.finger_commands(hand, nan_plan)
     assert fingers is not None
-    T = result.state.T_world_palm
-    expected = finger_command(
-        hand, c0.finger, result.state.joints[c0.finger], T, c0.position, c0.normal, np.zeros(3)
-    )
-    np.testing.assert_array_equal(fingers[0].force, np.zeros(3))
-    np.testing.assert_array_equal(fingers[0].x_cmd, expected.x_cmd)
+    assert fingers[0].force is None
     np.testing.assert_array_equal(fingers[0].x_cmd, fingers[0].contact)
+    assert fingers[1].force is not None  # the other finger keeps its force
 
 
 def test_arm_packet_from_the_stored_hand_pose(thumb_index) -> None:

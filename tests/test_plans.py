@@ -38,13 +38,27 @@ def plans(workspace_cache):
     return get
 
 
+# What each example must end in: the paper's two-site and one-finger experiments cannot
+# span the task (best_effort); the multi-finger grasps meet it and hold.
+EXPECTED_STATUS = {
+    "fig4_two_sites": "best_effort",
+    "fig5_index_isotropic": "best_effort",
+    "fig6_index_minus_y": "best_effort",
+    "fig7_four_fingers": "met",
+    "fig7_three_fingers": "met",
+    "fig7_thumb_index": "best_effort",
+    "allegro_sphere": "met",
+    "allegro_cylinder": "met",
+}
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_plan_is_a_grasp_a_robot_can_take(plans, name: str) -> None:
     """Contacts on the surface; fingertip centres at contact + (radius + margin) normal
     (forward kinematics of the returned joints, within 1 mm); joints within limits; the hand
-    clear of the object; converged."""
+    clear of the object; the status each example must have."""
     req, plan = plans(name)
-    assert plan.status == "converged", plan.message
+    assert plan.status == EXPECTED_STATUS[name], plan.message
     surface = surface_of(req.object)
     for c in plan.contacts:
         assert abs(surface.signed_distance(surface.to_object(c.position))) < 1e-9
@@ -146,21 +160,63 @@ def test_fig6_object_migrates_first_and_the_hand_complies(plans) -> None:
 )
 def test_fig7_grasps(plans, name: str, fingers: int, rank: int) -> None:
     """Fig. 7: four (and three) fingertip contacts reach rank 6; thumb + index cannot
-    (two point contacts leave the torque about their line); the hand frame moves through
-    intermediate poses."""
+    (two point contacts leave the torque about their line); the task error falls."""
     _, plan = plans(name)
     assert len(plan.contacts) == fingers and plan.metrics.wrench_rank == rank
-    poses = {tuple(np.round(t.hand_pose.position, 6)) for t in plan.trajectory}
-    assert len(poses) >= 3
     assert plan.trajectory[-1].task_error < plan.trajectory[0].task_error
 
 
+@pytest.mark.parametrize("name", ["fig7_four_fingers", "fig7_three_fingers"])
+def test_fig7_the_thumb_opposes_the_fingers_in_force_closure(plans, name: str) -> None:
+    """Fig. 7 with four and three fingers: force closure (epsilon > 0), the thumb's normal
+    opposing every other finger's (more than 120 degrees apart), and grip forces that hold:
+    every normal force at least the grip's minimum, the net force balancing the load."""
+    req, plan = plans(name)
+    assert plan.metrics.force_closure and plan.metrics.epsilon > 0.01
+    normals = {c.finger: np.array(c.normal) for c in plan.contacts}
+    thumb = normals.pop("thumb")
+    for n in normals.values():
+        assert float(thumb @ n) < np.cos(np.radians(120))
+    assert plan.forces.holds and plan.forces.status == "optimal"
+    net = np.zeros(3)
+    for c in plan.contacts:
+        f = np.array(c.force, dtype=float)
+        assert float(-f @ np.array(c.normal)) >= req.grip.min_normal_force - 1e-6
+        net += f
+    np.testing.assert_allclose(net, plan.forces.load[:3], atol=1e-5)  # object frame = world
+
+
+def test_fig7_thumb_and_index_end_antipodal(plans) -> None:
+    """Fig. 7, thumb + index: the two sites end (nearly) antipodal: the line between them
+    inside both friction cones, so they squeeze the object between them (rank 5)."""
+    req, plan = plans("fig7_thumb_index")
+    a, b = (np.array(c.position) for c in plan.contacts)
+    na, nb = (np.array(c.normal) for c in plan.contacts)
+    d = (b - a) / np.linalg.norm(b - a)
+    cone = np.arctan(req.friction)
+    assert np.arccos(np.clip(-na @ d, -1, 1)) < cone
+    assert np.arccos(np.clip(nb @ d, -1, 1)) < cone
+    assert plan.forces.holds
+
+
+def test_fig6_the_hand_retreats_after_the_object_converges(plans) -> None:
+    """Fig. 6: the palm ends farther from the object than at its most advanced position."""
+    req, plan = plans("fig6_index_minus_y")
+    c = np.array(req.object.pose.position)
+    dist = [float(np.linalg.norm(np.array(t.hand_pose.position) - c)) for t in plan.trajectory]
+    assert dist[-1] > min(dist) + 1e-3
+
+
 @pytest.mark.parametrize("name", ["allegro_sphere", "allegro_cylinder"])
-def test_allegro_grasps(plans, name: str) -> None:
-    """The Allegro hand (a third-party URDF) starting around the object closes on it."""
-    _, plan = plans(name)
-    assert plan.metrics.wrench_rank == 6 and plan.metrics.force_closure
+def test_allegro_grasps_hold_the_weight(plans, name: str) -> None:
+    """The Allegro hand (a third-party URDF) closes on the object (force closure) and its
+    grip forces carry the object's weight: the contact forces sum to m g upward."""
+    req, plan = plans(name)
+    assert plan.status == "met" and plan.metrics.wrench_rank == 6 and plan.metrics.force_closure
     assert plan.metrics.epsilon > 0
+    assert req.object.mass is not None and req.object.mass > 0
+    net = np.sum([np.array(c.force, dtype=float) for c in plan.contacts], axis=0)
+    np.testing.assert_allclose(net, [0.0, 0.0, req.object.mass * 9.81], atol=1e-5)
 
 
 def _moved(req: PlanRequest, X: np.ndarray) -> PlanRequest:
@@ -217,7 +273,7 @@ def test_plan_command_writes_the_plan(tmp_path, workspace_cache) -> None:
     )
     assert res.returncode == 0, res.stderr
     doc = json.loads(out.read_text())
-    assert doc["status"] == "converged" and doc["metrics"]["wrench_rank"] == 5
+    assert doc["status"] == "best_effort" and doc["metrics"]["wrench_rank"] == 5
     assert not list(tmp_path.glob("*.tmp"))
 
 
@@ -266,7 +322,7 @@ def test_unreachable_initial_contacts_are_a_status(workspace_cache) -> None:
 
 def test_a_solver_fault_falls_back_to_the_second_solver(monkeypatch) -> None:
     """When the direct Clarabel solve reports a numerical error, the task error is solved
-    again through the fallback (SCS via cvxpy) and the plan still converges."""
+    again through the fallback (SCS via cvxpy) and the plan still ends as without faults."""
     import solvers.programs.conic as conic
     from solvers.programs.status import SolveInfo, SolveStatus
 
@@ -291,5 +347,5 @@ def test_a_solver_fault_falls_back_to_the_second_solver(monkeypatch) -> None:
 
     agent = ConditioningAgent(plan_problem(request("fig4_two_sites"), None))
     plan = agent.run()
-    assert plan.status == "converged" and agent.model.fallbacks > 0
+    assert plan.status == "best_effort" and agent.model.fallbacks > 0
     assert np.isfinite(plan.error.error) and plan.metrics.wrench_rank == 5

@@ -34,6 +34,15 @@ def body(name: str) -> dict:
     return json.loads((EX / f"{name}.json").read_text())
 
 
+def long_plan(max_iterations: int) -> dict:
+    """A plan that runs for seconds: the Allegro hand on the cylinder with too little
+    friction to close, so every start is planned (its id differs from the example's)."""
+    doc = body("allegro_cylinder")
+    doc["friction"] = 0.05
+    doc["options"] = {"max_iterations": max_iterations, "deadline_s": 300}
+    return doc
+
+
 @pytest.fixture(scope="module")
 def fig5(server):
     r = httpx.post(server.url + "/v1/plans", json=body("fig5_index_isotropic"), timeout=120)
@@ -55,23 +64,34 @@ def test_health_models_solvers(server) -> None:
 def test_plan_then_fetch(server, fig5) -> None:
     loc = fig5.headers["location"]
     plan = fig5.json()
-    assert plan["status"] == "converged" and loc == f"/v1/plans/{plan['id']}"
+    assert plan["status"] == "best_effort" and loc == f"/v1/plans/{plan['id']}"
     again = httpx.get(server.url + loc)
     assert again.status_code == 200 and again.json() == plan
 
 
-def test_command_packet_invariants(server, fig5) -> None:
-    """K (x_cmd - contact) = force; the hand frame and each finger's FK reach the contact
-    (offset by radius + margin along the normal); the arm's FK at its joints, composed with
-    the mount, is the hand frame."""
-    plan = fig5.json()
-    r = httpx.get(server.url + fig5.headers["location"] + "/commands", params={"arm": "ur5"})
+@pytest.fixture(scope="module")
+def fig7(server):
+    r = httpx.post(server.url + "/v1/plans", json=body("fig7_four_fingers"), timeout=120)
+    assert r.status_code == 201, r.text
+    return r
+
+
+def test_command_packet_invariants(server, fig7) -> None:
+    """K (x_cmd - contact) = force, the plan's grip force in palm coordinates; the hand frame
+    and each finger's FK reach the contact (offset by radius + margin along the normal); the
+    arm's FK at its joints, composed with the mount, is the hand frame."""
+    plan = fig7.json()
+    assert plan["status"] == "met"
+    r = httpx.get(server.url + fig7.headers["location"] + "/commands", params={"arm": "ur5"})
     assert r.status_code == 200, r.text
     cmd = r.json()
     hand = load_hand("utah_mit")
     T = np.array(plan["hand_pose"]["matrix"]).reshape(4, 4)
     for fc, c in zip(cmd["hand"]["fingers"], plan["contacts"], strict=True):
         K = np.array(fc["stiffness"]).reshape(3, 3)
+        force = T[:3, :3].T @ np.array(c["force"])
+        np.testing.assert_allclose(fc["force"], force, atol=1e-9)
+        assert float(np.linalg.norm(force)) >= 1.0 - 1e-6  # at least the grip's 1 N
         np.testing.assert_allclose(
             K @ (np.subtract(fc["x_cmd"], fc["contact"])), fc["force"], atol=1e-9
         )
@@ -90,6 +110,16 @@ def test_command_packet_invariants(server, fig5) -> None:
         np.array(a["hand_pose"]["matrix"]).reshape(4, 4),
         atol=1e-6,
     )
+
+
+def test_a_plan_that_cannot_hold_commands_no_force(server, fig5) -> None:
+    """One finger cannot hold the cylinder: the plan's forces say so, its contact has no
+    force, and the packet commands none (x_cmd is the contact: no squeeze is invented)."""
+    plan = fig5.json()
+    assert not plan["forces"]["holds"] and plan["contacts"][0]["force"] == [None] * 3
+    cmd = httpx.get(server.url + fig5.headers["location"] + "/commands").json()
+    (fc,) = cmd["hand"]["fingers"]
+    assert fc["force"] is None and fc["x_cmd"] == fc["contact"]
 
 
 def test_val2_program(server, fig5) -> None:
@@ -140,13 +170,11 @@ def test_async_job_is_polled_to_the_plan(server) -> None:
             break
         assert g.status_code == 202 and g.json()["state"] in ("queued", "running")
         time.sleep(0.1)
-    assert g.status_code == 200 and g.json()["status"] == "converged"
+    assert g.status_code == 200 and g.json()["status"] == "best_effort"
 
 
 def test_cancel_stops_a_running_job(server) -> None:
-    doc = body("allegro_cylinder")
-    doc["options"]["max_iterations"] = 5000  # a long plan (its id differs from the example's)
-    doc["options"]["deadline_s"] = 300
+    doc = long_plan(5000)
     r = httpx.post(server.url + "/v1/plans", json=doc, headers={"Prefer": "respond-async"})
     loc = r.headers["location"]
     time.sleep(0.5)
@@ -226,7 +254,7 @@ print(plan.status, plan.metrics.wrench_rank, cmds.status_code)
         [sys.executable, "-c", script], capture_output=True, text=True, timeout=300
     )
     assert res.returncode == 0, res.stderr
-    assert res.stdout.split() == ["converged", "5", "200"]
+    assert res.stdout.split() == ["best_effort", "5", "200"]
 
 
 def test_api_key_guards_the_routes_that_write(tmp_path, workspace_cache) -> None:
@@ -259,9 +287,7 @@ def test_kill_9_during_a_job_leaves_no_job_stuck(tmp_path, workspace_cache) -> N
     reason, not stuck in running; the server plans again."""
     cache, params = workspace_cache
     s = Server(tmp_path / "db.sqlite3", cache, params.samples).start()
-    doc = body("allegro_cylinder")
-    doc["options"]["max_iterations"] = 4000
-    doc["options"]["deadline_s"] = 300
+    doc = long_plan(4000)
     r = httpx.post(s.url + "/v1/plans", json=doc, headers={"Prefer": "respond-async"})
     loc = r.headers["location"]
     time.sleep(0.5)
@@ -305,9 +331,7 @@ def test_a_dying_worker_fails_its_job_and_the_pool_survives(tmp_path, workspace_
     cache, params = workspace_cache
     s = Server(tmp_path / "db.sqlite3", cache, params.samples).start()
     try:
-        doc = body("allegro_cylinder")
-        doc["options"]["max_iterations"] = 3000
-        doc["options"]["deadline_s"] = 300
+        doc = long_plan(3000)
         r = httpx.post(s.url + "/v1/plans", json=doc, headers={"Prefer": "respond-async"})
         loc = r.headers["location"]
         assert s.proc is not None
@@ -363,7 +387,7 @@ def test_uploaded_hand_plans_by_name(server) -> None:
     doc["hand"] = "my_utah"
     p = httpx.post(server.url + "/v1/plans", json=doc, timeout=120)
     assert p.status_code == 201, p.text
-    assert p.json()["status"] == "converged"
+    assert p.json()["status"] == "best_effort"
 
 
 EVIL = {

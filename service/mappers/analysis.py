@@ -9,15 +9,44 @@ from schemas import analysis as wire
 from service.mappers.geometry import finite_or_none
 from solvers.programs.status import SolverOptions
 from solvers.society.analysis import Analysis, TaskSpec
-from solvers.society.evaluation import ContactReport, FingerReport
+from solvers.society.evaluation import ContactReport, FingerReport, GripSpec
+from solvers.subproblems.grasp_forces import GraspForces
 from solvers.subproblems.metrics import GraspMetrics
 from solvers.subproblems.task_error import TaskErrorResult
 
 
-def task_of(task: wire.Task) -> TaskSpec:
-    """Omega_R, Omega_T, their frame and the torque scale [m] of a wire task."""
+def grip_of(grip: wire.Grip) -> GripSpec:
+    return GripSpec(grip.min_normal_force, grip.friction_safety)
+
+
+def task_of(
+    task: wire.Task,
+    mass: float | None = None,
+    gravity: list[float] | None = None,
+    grip: wire.Grip | None = None,
+) -> TaskSpec:
+    """Omega_R, Omega_T, their frame and the torque scale [m] of a wire task; the object's
+    mass [kg], gravity [m/s^2] and the grip."""
     return TaskSpec(
-        np.array(task.stability), np.array(task.anticipated), task.frame, task.torque_scale
+        np.array(task.stability),
+        np.array(task.anticipated),
+        task.frame,
+        task.torque_scale,
+        mass,
+        None if gravity is None else np.array(gravity, dtype=float),
+        grip_of(grip or wire.Grip()),
+    )
+
+
+def forces_out(forces: GraspForces, holds: bool, grip: GripSpec, load: np.ndarray) -> wire.Forces:
+    return wire.Forces(
+        status=str(forces.info.status),
+        objective="grip",
+        margin=finite_or_none(forces.margin) if holds else None,
+        holds=holds,
+        min_normal_force=grip.min_normal_force,
+        friction_safety=grip.friction_safety,
+        load=[float(x) for x in load],
     )
 
 
@@ -68,11 +97,7 @@ def analysis_out(a: Analysis, solver: str) -> wire.Analysis:
         metrics=metrics_out(a.error, a.metrics),
         contacts=[contact_out(c) for c in a.contacts],
         fingers=[finger_out(f) for f in a.fingers],
-        forces=wire.Forces(
-            status=str(a.forces.info.status),
-            objective="min_internal",
-            margin=finite_or_none(a.forces.margin),
-        ),
+        forces=forces_out(a.forces, a.holds, a.grip, a.load),
         solver=wire.SolverFigures(
             name=solver, solves=a.solves, solve_time_s=a.solve_time_s, total_time_s=a.total_time_s
         ),

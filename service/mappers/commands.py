@@ -20,7 +20,7 @@ def finger_command_out(fc: FingerCommand) -> FingerCommandOut:
         contact=[float(x) for x in fc.contact],
         phalange_orientation=floats(fc.phalange_orientation),
         stiffness=floats(fc.stiffness),
-        force=[float(x) for x in fc.force],
+        force=None if fc.force is None else [float(x) for x in fc.force],
         x_cmd=[float(x) for x in fc.x_cmd],
         joints=fc.joints,
     )

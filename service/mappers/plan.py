@@ -13,7 +13,7 @@ from robot_models.workspace import WorkspaceModel
 from schemas import analysis as wire
 from schemas import plan as wire_plan
 from schemas.plan import PlanRequest
-from service.mappers.analysis import contact_out, finger_out, metrics_out
+from service.mappers.analysis import contact_out, finger_out, forces_out, grip_of, metrics_out
 from service.mappers.geometry import finite_or_none, matrix_to_pose, pose_to_matrix
 from solvers.programs.status import SolverOptions
 from solvers.society.grasp_model import PlanSettings
@@ -32,6 +32,8 @@ def plan_settings(req: PlanRequest, surface: Surface, hand: Hand | None) -> Plan
         capability=o.capability,
         virtual_margin=o.virtual_margin,
         error_model=o.error_model,
+        grip=grip_of(req.grip),
+        grip_limit=o.force_limit if hand is None else None,
         options=SolverOptions(solver=o.solver),
     )
 
@@ -54,6 +56,8 @@ def plan_problem_of(
         stability=np.array(req.task.stability),
         anticipated=np.array(req.task.anticipated),
         task_frame=req.task.frame,
+        mass=req.object.mass,
+        gravity=None if req.gravity is None else np.array(req.gravity, dtype=float),
         hand=hand,
         workspaces=workspaces,
         fixed=frozenset(req.fixed_contacts),
@@ -93,6 +97,7 @@ def plan_out(plan_id: str, req: PlanRequest, result: GraspPlan) -> wire_plan.Pla
         contacts=[contact_out(c) for c in result.evaluation.contacts],
         fingers=[finger_out(f) for f in result.evaluation.fingers],
         metrics=metrics_out(result.error, result.metrics),
+        forces=forces_out(result.forces, result.evaluation.holds, result.grip, result.load),
         clearance={k: float(v) for k, v in result.clearance.items()},
         trajectory=[step_out(t) for t in result.trajectory],
         iterations=result.iterations,

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -24,10 +24,12 @@ from solvers.programs.status import SolverOptions, SolveStatus
 from solvers.society.evaluation import (
     ContactReport,
     FingerReport,
+    GripSpec,
     HandPlacement,
     evaluate,
     object_task,
 )
+from solvers.society.holding import free_grip_system, hand_grip_system
 from solvers.subproblems.contact_system import (
     ContactSystem,
     fingertip_system,
@@ -56,6 +58,9 @@ class TaskSpec:
     anticipated: Array
     frame: str = "object"
     torque_scale: float | None = None
+    mass: float | None = None  # [kg]: the grip forces also carry the object's weight
+    gravity: Array | None = None  # [m/s^2] world frame; (0, 0, -9.81) with a mass
+    grip: GripSpec = field(default_factory=GripSpec)
 
 
 @dataclass(frozen=True)
@@ -69,6 +74,10 @@ class Analysis:
     solves: int
     solve_time_s: float
     total_time_s: float
+    holds: bool  # grip forces exist
+    load: Array  # (6,) what the fingers exert on the object, object frame
+    grip: GripSpec
+    task_met: bool
 
 
 def analyze_points(
@@ -79,15 +88,21 @@ def analyze_points(
     force_limit: float = 1.0,
     options: SolverOptions | None = None,
     error_model: str = "socp",
+    grip_limit: float | None = None,
 ) -> Analysis:
-    """Contacts at the projections of world points; each bounded by f_n <= force_limit."""
+    """Contacts at the projections of world points; each bounded by f_n <= force_limit in
+    the task error (the paper's unit normal force), and by ``grip_limit`` [N] in the grip
+    forces (None: unbounded)."""
     P = np.atleast_2d(np.asarray(points_world, float))
     if P.shape[1] != 3 or len(P) == 0:
         raise SubproblemError("contact points must be an (n, 3) array with n >= 1")
     L = _torque_scale(surface, task)
     contacts = [PointContact(surface.project_world(x), friction, L) for x in P]
     system = object_only_system(contacts, force_limit)
-    return _analysis(surface, contacts, [None] * len(contacts), system, task, options, error_model)
+    grip = free_grip_system(contacts, grip_limit)
+    return _analysis(
+        surface, contacts, [None] * len(contacts), system, grip, task, options, error_model
+    )
 
 
 def analyze_hand(
@@ -118,17 +133,21 @@ def analyze_hand(
     ]
     qs = [placement.q(n) for n in fingers]
     fs = [hand.finger(n) for n in fingers]
-    system = fingertip_system(
-        contacts,
-        fs,
-        qs,
-        R_object_palm,
-        hand.spec.force_limit,
-        [nominal_sigma(f) for f in fs],
-        capability,
-    )
+    refs = [nominal_sigma(f) for f in fs]
+    f_max = hand.spec.force_limit
+    system = fingertip_system(contacts, fs, qs, R_object_palm, f_max, refs, capability)
+    grip = hand_grip_system(hand, contacts, fingers, qs, R_object_palm, f_max, refs)
     return _analysis(
-        surface, contacts, list(fingers), system, task, options, error_model, placement, fingers
+        surface,
+        contacts,
+        list(fingers),
+        system,
+        grip,
+        task,
+        options,
+        error_model,
+        placement,
+        fingers,
     )
 
 
@@ -141,6 +160,7 @@ def _analysis(
     contacts: Sequence[PointContact],
     holders: Sequence[str | None],
     system: ContactSystem,
+    grip_system: ContactSystem,
     task: TaskSpec,
     options: SolverOptions | None,
     error_model: str,
@@ -148,9 +168,26 @@ def _analysis(
     report_fingers: Sequence[str] = (),
 ) -> Analysis:
     t0 = time.perf_counter()
-    goal = object_task(task.stability, task.anticipated, task.frame, surface.pose[:3, :3])
+    goal = object_task(
+        task.stability,
+        task.anticipated,
+        task.frame,
+        surface.pose[:3, :3],
+        task.mass,
+        task.gravity,
+    )
     ev = evaluate(
-        surface, contacts, holders, system, goal, options, error_model, hand, report_fingers
+        surface,
+        contacts,
+        holders,
+        system,
+        goal,
+        options,
+        error_model,
+        hand,
+        report_fingers,
+        grip=task.grip,
+        grip_system=grip_system,
     )
     return Analysis(
         status=ev.status,
@@ -162,4 +199,8 @@ def _analysis(
         solves=len(ev.infos) + 1,
         solve_time_s=sum(i.solve_time_s for i in ev.infos),
         total_time_s=time.perf_counter() - t0,
+        holds=ev.holds,
+        load=goal.load,
+        grip=task.grip,
+        task_met=ev.task_met,
     )

@@ -54,8 +54,8 @@ class FingerCommand:
     contact: Array  # palm frame [m]
     phalange_orientation: Array  # R_palm_tip (3, 3)
     stiffness: Array  # K (3, 3) [N/m], palm frame
-    force: Array  # palm frame [N]
-    x_cmd: Array  # palm frame [m]
+    force: Array | None  # palm frame [N]; None: no grip forces hold the object
+    x_cmd: Array  # palm frame [m]; the contact itself when no force is commanded
     joints: dict[str, float]
 
 
@@ -76,7 +76,7 @@ def finger_command(
     T_world_palm: ArrayLike,
     contact_world: ArrayLike,
     normal_world: ArrayLike,
-    force_world: ArrayLike,
+    force_world: ArrayLike | None,
     k_normal: float = 400.0,
     k_tangent: float = 100.0,
 ) -> FingerCommand:
@@ -86,7 +86,7 @@ def finger_command(
     R = T_palm_world[:3, :3]
     contact = R @ np.asarray(contact_world, float) + T_palm_world[:3, 3]
     normal = R @ np.asarray(normal_world, float)
-    force = R @ np.asarray(force_world, float)
+    force = None if force_world is None else R @ np.asarray(force_world, float)
     K = stiffness(normal, k_normal, k_tangent)
     return FingerCommand(
         finger,
@@ -94,7 +94,7 @@ def finger_command(
         f.tip_pose(q)[:3, :3],
         K,
         force,
-        contact + np.linalg.solve(K, force),
+        contact if force is None else contact + np.linalg.solve(K, force),
         hand.finger_joints(finger, q),
     )
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from solvers.errors import SubproblemError
 from solvers.society.clearance import hand_clearance
+from solvers.society.closing import closing_starts
 from solvers.society.evaluation import HandPlacement, evaluate, object_task
 from solvers.society.grasp_model import GraspModel
 from solvers.society.hand_prerogative import HandPrerogative
@@ -32,6 +33,14 @@ from solvers.society.object_prerogative import ObjectPrerogative
 from solvers.society.plan import Agent, GraspPlan, PlanProblem, PlanStatus, TrajectoryStep
 from solvers.society.state import GraspState
 from solvers.subproblems.task_error import TaskErrorResult
+
+STARTS_KEPT = 3  # the starts (lowest task error first) a hand plan is planned from
+
+
+def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, float]:
+    ev = plan.evaluation
+    err = ev.error.error if np.isfinite(ev.error.error) else np.inf
+    return (plan.status == "met", ev.holds, ev.metrics.force_closure, -err)
 
 
 class ConditioningAgent:
@@ -50,7 +59,12 @@ class ConditioningAgent:
                     raise SubproblemError(f"no workspace model for finger {f!r}")
         self.problem = problem
         self.task = object_task(
-            problem.stability, problem.anticipated, problem.task_frame, problem.surface.pose[:3, :3]
+            problem.stability,
+            problem.anticipated,
+            problem.task_frame,
+            problem.surface.pose[:3, :3],
+            problem.mass,
+            problem.gravity,
         )
         self.tasks, self.load = self.task.tasks, self.task.load
         self.model = GraspModel(
@@ -75,29 +89,65 @@ class ConditioningAgent:
         return TrajectoryStep(it, agent, err, T, sites, cond)
 
     def run(self) -> GraspPlan:
+        """Plan from the best few starts (``STARTS_KEPT``, lowest task error first) until one
+        plan meets the task; keep the best plan: task met and held first, then force
+        closure, then the lowest task error (the earliest on ties)."""
         t0 = time.perf_counter()
-        p = self.problem
-        model = self.model
-        state = initial_state(p)
-        if p.hand is not None:
-            started = reach_initial_sites(p, model, self.clearance)
-            if started is None:
-                T = state.T_world_palm
-                if T is None:
-                    raise SubproblemError("a hand plan needs a hand pose")
-                nominal = {name: f.nominal for name, f in p.hand.fingers.items()}
-                stuck = state.with_hand(T, nominal)
-                return self._finish(
-                    "unreachable",
-                    stuck,
-                    model.error(stuck),
-                    [],
-                    0,
-                    t0,
-                    "a finger cannot reach its initial site from the hand pose",
-                )
-            state = started
-            self._floor = min(0.0, self.clearance.minimum(state)) if self.clearance else 0.0
+        p, model = self.problem, self.model
+        if model.hand_sites is None:
+            return self._plan_from(initial_state(p), t0)
+        starts = self._starts()
+        if not starts:
+            state = initial_state(p)
+            T = state.T_world_palm
+            if T is None or p.hand is None:
+                raise SubproblemError("a hand plan needs a hand pose")
+            nominal = {name: f.nominal for name, f in p.hand.fingers.items()}
+            stuck = state.with_hand(T, nominal)
+            return self._finish(
+                "unreachable",
+                stuck,
+                model.error(stuck),
+                [],
+                0,
+                t0,
+                "a finger cannot reach its initial site from the hand pose",
+            )
+        plans = []
+        for start in starts:
+            plans.append(self._plan_from(start, t0))
+            if plans[-1].status in ("met", "deadline"):
+                break  # a plan that meets the task and holds is what was asked for
+        return max(plans, key=_quality)
+
+    def _starts(self) -> list[GraspState]:
+        """The nearest-surface-point start (when the fingers reach it) and, unless the request
+        places the sites itself, the closing search's starts; the best few by task error."""
+        p, model = self.problem, self.model
+        sites = model.hand_sites
+        if sites is None:
+            return [initial_state(p)]
+        found = []
+        nominal = reach_initial_sites(p, model, self.clearance)
+        if nominal is not None:
+            found.append(nominal)
+        if not p.initial_uv and not p.initial_points:
+            found += closing_starts(p, sites, self.clearance)
+        if len(found) <= 1:
+            return found
+        errors = [model.error(s) for s in found]
+        order = sorted(
+            range(len(found)),
+            key=lambda i: errors[i].error if errors[i].info.status.usable else np.inf,
+        )
+        return [found[i] for i in order[:STARTS_KEPT]]
+
+    def _plan_from(self, state: GraspState, t0: float) -> GraspPlan:
+        """The two prerogatives from one start, until neither improves."""
+        p, model = self.problem, self.model
+        self._floor = 0.0
+        if self.clearance is not None and state.joints:
+            self._floor = min(0.0, self.clearance.minimum(state))
         err = model.error(state)
         traj = [self._record(0, "initial", state, err.error)]
         if not err.info.status.usable:
@@ -135,7 +185,7 @@ class ConditioningAgent:
                     self._update_floor(state)
                     continue
             if hand is None:
-                status = "converged"
+                status = "best_effort"  # the verdict in _finish may make it "met"
                 break
             move = hand.task_step(state, err)
             if not move.accepted:
@@ -143,12 +193,13 @@ class ConditioningAgent:
                 # conditioning, as long as the task error does not grow.
                 move = hand.condition_step(state, max_error=err.error)
             if not move.accepted or move.error is None:
-                status = "converged"
+                status = "best_effort"  # the verdict in _finish may make it "met"
                 break
             state = move.state
             err = move.error
             self._update_floor(state)
             traj.append(self._record(it, "hand", state, err.error))
+            object_done = False  # the sites may migrate again from the hand's new reach
         return self._finish(status, state, err, traj, it, t0)
 
     def _update_floor(self, state: GraspState) -> None:
@@ -186,8 +237,14 @@ class ConditioningAgent:
             placement,
             report,
             error=err,
+            grip=model.settings.grip,
+            grip_system=model.holding.grip_system(state, contacts),
         )
         model.counter.add(ev.forces.info)
+        if status in ("best_effort", "stalled") and ev.task_met and ev.holds:
+            status = "met"
+        if status in ("best_effort", "stalled", "met"):
+            message = "; ".join(m for m in (message, ev.verdict) if m)
         clearance = (
             self.clearance.clearances(state) if self.clearance is not None and state.joints else {}
         )
@@ -202,6 +259,8 @@ class ConditioningAgent:
             model.counter.solve_time_s,
             time.perf_counter() - t0,
             message,
+            model.settings.grip,
+            self.task.load,
         )
 
 

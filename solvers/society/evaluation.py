@@ -27,28 +27,69 @@ from solvers.subproblems.task import TaskSet, task_set
 from solvers.subproblems.task_error import TaskError, TaskErrorResult
 
 TASK_FRAMES = ("object", "world")
+STANDARD_GRAVITY = (0.0, 0.0, -9.81)  # [m/s^2] world frame, when a mass is given alone
+TASK_TOLERANCE = 1e-3  # the task is met when ||E|| <= this fraction of ||T||
+
+
+@dataclass(frozen=True)
+class GripSpec:
+    """What grip forces must do besides balancing the load: press every contact with at
+    least ``min_normal_force`` [N] and stay inside the friction cone of mu /
+    ``friction_safety``."""
+
+    min_normal_force: float = 1.0  # [N]
+    friction_safety: float = 1.5
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.min_normal_force) and self.min_normal_force >= 0):
+            raise SubproblemError("the minimum normal force must be finite and >= 0")
+        if not (np.isfinite(self.friction_safety) and self.friction_safety >= 1):
+            raise SubproblemError("the friction safety factor must be >= 1")
 
 
 @dataclass(frozen=True)
 class ObjectTask:
-    """The task in the object frame: the task set and the anticipated load Omega_T (6,)."""
+    """The task in the object frame: the task set, and the load (6,) the fingers must exert
+    on the object (Omega_T plus what holds the object's weight), [N; N m / torque_scale]."""
 
     tasks: TaskSet
     load: Array
+    stability: bool  # some Omega_R,i > 0: force closure meets the task
+
+    @property
+    def size(self) -> float:
+        """||T||: the norm of the whole task set."""
+        return float(np.linalg.norm(self.tasks.wrenches))
 
 
 def object_task(
-    stability: Array, anticipated: Array, frame: str, R_world_object: Array
+    stability: Array,
+    anticipated: Array,
+    frame: str,
+    R_world_object: Array,
+    mass: float | None = None,
+    gravity: Array | None = None,
 ) -> ObjectTask:
-    """Omega_R, Omega_T given in ``frame`` ("object" or "world"), in the object frame."""
+    """Omega_R, Omega_T given in ``frame`` ("object" or "world"), in the object frame. With
+    a ``mass`` [kg] the load also carries the object's weight under ``gravity`` [m/s^2]
+    (world frame, default (0, 0, -9.81)): the fingers exert -m g at its centre."""
     if frame not in TASK_FRAMES:
         raise SubproblemError(f"task frame must be one of {TASK_FRAMES}, got {frame!r}")
     R_ow = R_world_object.T if frame == "world" else None
-    tasks = task_set(stability, anticipated, R_object_world=R_ow)
-    load = np.asarray(anticipated, float)
+    load_in_frame = np.array(anticipated, dtype=float)
+    if mass is not None:
+        if not (np.isfinite(mass) and mass >= 0):
+            raise SubproblemError(f"a mass must be finite and >= 0 [kg], got {mass!r}")
+        g = np.asarray(STANDARD_GRAVITY if gravity is None else gravity, dtype=float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise SubproblemError("gravity must be 3 finite numbers [m/s^2]")
+        g_frame = g if frame == "world" else R_world_object.T @ g
+        load_in_frame[:3] -= mass * g_frame
+    tasks = task_set(stability, load_in_frame, R_object_world=R_ow)
+    load = load_in_frame
     if R_ow is not None:
         load = np.concatenate([R_ow @ load[:3], R_ow @ load[3:]])
-    return ObjectTask(tasks, load)
+    return ObjectTask(tasks, load, bool(np.any(np.asarray(stability, float) > 0)))
 
 
 @dataclass(frozen=True)
@@ -107,10 +148,21 @@ class Evaluation:
     status: SolveStatus  # the task error's
     error: TaskErrorResult
     metrics: GraspMetrics
-    forces: GraspForces
+    forces: GraspForces  # the grip forces (objective ``grip``)
     contacts: tuple[ContactReport, ...]
     fingers: tuple[FingerReport, ...]
     infos: tuple[SolveInfo, ...]  # the task error's and the grasp forces' solves
+    task_met: bool  # ||E|| within TASK_TOLERANCE of ||T||, or force closure for stability
+    holds: bool  # grip forces exist: the load is carried with the grip's squeeze and safety
+
+    @property
+    def verdict(self) -> str:
+        """Why the grasp is or is not good, in one line."""
+        if not self.holds:
+            return f"no grip forces hold the object ({self.forces.info.status})"
+        if not self.task_met:
+            return "the task is not met: this contact system does the best it can"
+        return "the task is met and grip forces hold the object"
 
 
 def evaluate(
@@ -124,11 +176,16 @@ def evaluate(
     hand: HandPlacement | None = None,
     report_fingers: Sequence[str] = (),
     error: TaskErrorResult | None = None,
+    grip: GripSpec | None = None,
+    grip_system: ContactSystem | None = None,
 ) -> Evaluation:
     """Evaluate the grasp of ``contacts`` (object frame), each held by the finger named in
     ``holders`` (None: a point contact). ``error``, when given, is the task error already
     known for this system (it is not solved again). With ``hand``, each held contact reports
-    its fingertip gap, and every finger of ``report_fingers`` its joints and conditioning."""
+    its fingertip gap, and every finger of ``report_fingers`` its joints and conditioning.
+    The grip forces balance the task's load under ``grip`` (default ``GripSpec()``), within
+    the capability sets of ``grip_system`` (the same contacts with physical force limits
+    [N]; default ``system``)."""
     if len(holders) != len(contacts) or system.n != len(contacts):
         raise SubproblemError("one holder per contact, and a system of those contacts")
     if error is None:
@@ -136,12 +193,20 @@ def evaluate(
             system, task.tasks
         )
     metrics = grasp_metrics(system, options=options)
-    forces = GraspForceOptimization(system.shape_key, "min_internal", options).solve(
-        system, task.load
+    grip = grip or GripSpec()
+    held = system if grip_system is None else grip_system
+    forces = GraspForceOptimization(held.shape_key, "grip", options).solve(
+        held, task.load, grip.min_normal_force, grip.friction_safety
+    )
+    met = error.info.status.usable and (
+        error.error <= TASK_TOLERANCE * task.size or (task.stability and metrics.force_closure)
     )
     R_world_object = surface.pose[:3, :3]
+    holds = forces.info.status.usable
+    # No grip forces: the contacts report none (a failed solve's iterate is no force).
+    applied = forces.forces if holds else np.full((len(contacts), 3), np.nan)
     reports = []
-    for name, c, f in zip(holders, contacts, forces.forces, strict=True):
+    for name, c, f in zip(holders, contacts, applied, strict=True):
         gap = hand.gap(surface, name) if hand is not None and name is not None else 0.0
         reports.append(
             ContactReport(
@@ -162,4 +227,6 @@ def evaluate(
         contacts=tuple(reports),
         fingers=fingers,
         infos=(error.info, forces.info),
+        task_met=bool(met),
+        holds=holds,
     )

@@ -16,6 +16,7 @@ from robot_models.hand import Hand
 from robot_models.workspace import WorkspaceModel
 from solvers.programs.status import SolverOptions, SolveStatus
 from solvers.society.counter import SolveCounter
+from solvers.society.evaluation import GripSpec
 from solvers.society.holding import FreeSites, HandSites, Holding
 from solvers.society.state import GraspState
 from solvers.subproblems.contact_system import ContactSystem
@@ -31,6 +32,8 @@ class PlanSettings:
     capability: str = "ellipsoid"  # or "torque"
     virtual_margin: float = 0.003  # [m] the virtual object's extra radius
     error_model: str = "socp"
+    grip: GripSpec = field(default_factory=GripSpec)
+    grip_limit: float | None = None  # [N] grip force bound of a contact without a hand
     options: SolverOptions = field(default_factory=SolverOptions)
     # QPs through Clarabel too: OSQP is faster on the migration QP but was inaccurate on the
     # hand-step QP's coupled equality rows (docs/solvers.md).
@@ -60,7 +63,7 @@ class GraspModel:
         self.hand_sites: HandSites | None = None
         self.holding: Holding
         if hand is None:
-            self.holding = FreeSites(settings.force_limit)
+            self.holding = FreeSites(settings.force_limit, settings.grip_limit)
         else:
             self.hand_sites = HandSites(
                 hand,

@@ -53,7 +53,7 @@ class HandPrerogative:
         trust_w: float = 0.05,
         min_trust_v: float = 2.5e-4,
         method: str = "virtual",
-        min_gain: float = 1e-3,
+        min_gain: float = 1e-2,
     ) -> None:
         self.model = model
         self.sites = sites

@@ -14,7 +14,8 @@ The prerogatives and the Conditioning agent ask the strategy, never whether ther
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -30,8 +31,10 @@ from solvers.society.state import GraspState
 from solvers.subproblems.contact_system import (
     ContactSystem,
     fingertip_system,
+    from_contacts,
     nominal_sigma,
     object_only_system,
+    torque_polytope,
 )
 from solvers.subproblems.ik import DifferentialIK, IKResult, finger_ik
 from solvers.subproblems.reach import FingerReach
@@ -44,6 +47,10 @@ class Holding(ABC):
     def system(self, state: GraspState, contacts: list[PointContact]) -> ContactSystem:
         """The contact system of the state's contacts (capability sets included)."""
 
+    def grip_system(self, state: GraspState, contacts: list[PointContact]) -> ContactSystem:
+        """The contact system whose capability sets bound the grip forces in newtons."""
+        return self.system(state, contacts)
+
     @abstractmethod
     def follow(self, candidate: GraspState, T_world_palm: Array | None) -> GraspState | None:
         """The candidate sites held from hand pose ``T_world_palm``, or None when they cannot be."""
@@ -54,19 +61,54 @@ class Holding(ABC):
 
 
 class FreeSites(Holding):
-    """Point contacts without a hand, each bounded by f_n <= ``force_limit`` [N]."""
+    """Point contacts without a hand, each bounded by f_n <= ``force_limit`` (the paper's
+    unit normal force, in task units); their grip forces are bounded by ``grip_limit`` [N]
+    (None: unbounded, as nothing says what could press)."""
 
-    def __init__(self, force_limit: float) -> None:
+    def __init__(self, force_limit: float, grip_limit: float | None = None) -> None:
         self.force_limit = force_limit
+        self.grip_limit = grip_limit
 
     def system(self, state: GraspState, contacts: list[PointContact]) -> ContactSystem:
         return object_only_system(contacts, self.force_limit)
+
+    def grip_system(self, state: GraspState, contacts: list[PointContact]) -> ContactSystem:
+        return free_grip_system(contacts, self.grip_limit)
 
     def follow(self, candidate: GraspState, T_world_palm: Array | None) -> GraspState | None:
         return candidate
 
     def reach(self, state: GraspState, i: int, field_floor: float) -> FingerReach | None:
         return None
+
+
+def free_grip_system(contacts: Sequence[PointContact], limit: float | None) -> ContactSystem:
+    """Point contacts whose normal force is bounded by ``limit`` [N], or unbounded (None)."""
+    if limit is not None:
+        return object_only_system(contacts, limit)
+    unbounded = object_only_system(contacts, 1.0)
+    return replace(unbounded, A=np.zeros_like(unbounded.A))
+
+
+def hand_grip_system(
+    hand: Hand,
+    contacts: Sequence[PointContact],
+    fingers: Sequence[str],
+    joints: Sequence[Array],
+    R_object_palm: Array,
+    force_limit: float,
+    sigma_refs: Sequence[float],
+) -> ContactSystem:
+    """The fingers' physical capability for grip forces: joint torques |J^T F| <= tau_max
+    with tau_max = force_limit sigma_ref [N m], unweighted (the joint-limit weight W is the
+    planner's preference for mid-range joints, not a limit of the motors)."""
+    B, b = [], []
+    for c, name, q, ref in zip(contacts, fingers, joints, sigma_refs, strict=True):
+        J = hand.finger(name).jacobian(q)
+        Bi, bi = torque_polytope(J, 1.0, R_object_palm, c, force_limit * ref)
+        B.append(Bi)
+        b.append(bi)
+    return from_contacts(contacts, "torque", B=B, b=b)
 
 
 class HandSites(Holding):
@@ -115,6 +157,19 @@ class HandSites(Holding):
             self.force_limit,
             [self.sigma_ref(n) for n in names],
             self.capability,
+        )
+
+    def grip_system(self, state: GraspState, contacts: list[PointContact]) -> ContactSystem:
+        R_object_palm = state.surface.pose[:3, :3].T @ self._pose(state)[:3, :3]
+        names = [s.finger for s in state.sites]
+        return hand_grip_system(
+            self.hand,
+            contacts,
+            names,
+            [state.joints[n] for n in names],
+            R_object_palm,
+            self.force_limit,
+            [self.sigma_ref(n) for n in names],
         )
 
     def follow(self, candidate: GraspState, T_world_palm: Array | None) -> GraspState | None:

@@ -43,7 +43,8 @@ def auto_hand_pose(problem: PlanProblem, approach: float = 0.0) -> Array:
     near = surface.project(np.array([-10 * surface.bounding_radius, 0.0, 0.0]))
     extent = -float(near.position[0])  # the object's reach along its -x axis
     r = max(hand.finger(f).tip_radius for f in problem.fingers)
-    depth = problem.initial_depth * (extent + r + problem.settings.virtual_margin)
+    d = 1.0 if problem.initial_depth is None else problem.initial_depth
+    depth = d * (extent + r + problem.settings.virtual_margin)
     c = mean + np.array([depth - approach, 0.0, 0.0])
     T_palm_obj = np.eye(4)
     # object x -> palm x (the palm faces the object's -x side), object z -> palm y.

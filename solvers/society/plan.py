@@ -11,18 +11,32 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
+import numpy as np
+
 from robot_models.arrays import Array
 from robot_models.hand import Hand
 from robot_models.surfaces.base import Surface
 from robot_models.workspace import WorkspaceModel
-from solvers.society.evaluation import Evaluation
+from solvers.society.evaluation import Evaluation, GripSpec
 from solvers.society.grasp_model import PlanSettings
 from solvers.society.state import GraspState
 from solvers.subproblems.grasp_forces import GraspForces
 from solvers.subproblems.metrics import GraspMetrics
 from solvers.subproblems.task_error import TaskErrorResult
 
-PlanStatus = Literal["converged", "stalled", "deadline", "infeasible", "unreachable"]
+PlanStatus = Literal["met", "best_effort", "stalled", "deadline", "infeasible", "unreachable"]
+"""How a plan ended (docs/planner.md):
+
+* ``met``: the task is met (||E|| within ``TASK_TOLERANCE`` of ||T||, or force closure for a
+  stability task) and grip forces hold the object (its weight and the anticipated load,
+  every contact pressed with the grip's minimum normal force inside its safety cone);
+* ``best_effort``: the prerogatives converged, but the task is not met or no grip forces
+  exist: the best this contact system can do (the paper's Fig. 4);
+* ``stalled``: ``max_iterations`` were used before the prerogatives converged;
+* ``deadline``: ``deadline_s`` passed first;
+* ``infeasible``: the task error cannot be evaluated;
+* ``unreachable``: the fingers cannot reach the initial sites.
+"""
 Agent = Literal["initial", "object", "hand"]
 
 
@@ -33,6 +47,8 @@ class PlanProblem:
     stability: Array  # Omega_R (6,)
     anticipated: Array  # Omega_T (6,) [N, N m / torque_scale]
     task_frame: str = "object"
+    mass: float | None = None  # [kg]: the grip also carries the object's weight
+    gravity: Array | None = None  # [m/s^2] world frame; (0, 0, -9.81) with a mass
     hand: Hand | None = None
     workspaces: Mapping[str, WorkspaceModel] = field(default_factory=dict)
     fixed: frozenset[str] = frozenset()
@@ -43,7 +59,8 @@ class PlanProblem:
     max_iterations: int = 300
     deadline_s: float = 10.0  # [s]
     hand_method: str = "virtual"
-    initial_depth: float = 1.0  # automatic hand pose: 1 fingertips off the near side, 0 around
+    # automatic hand pose: 1 fingertips off the near side, 0 around; None searches a few
+    initial_depth: float | None = None
 
 
 @dataclass(frozen=True)
@@ -68,6 +85,8 @@ class GraspPlan:
     solve_time_s: float  # [s] inside the solvers
     total_time_s: float  # [s]
     message: str = ""
+    grip: GripSpec = field(default_factory=GripSpec)  # what the grip forces were asked
+    load: Array = field(default_factory=lambda: np.zeros(6))  # what the fingers exert
 
     @property
     def error(self) -> TaskErrorResult:

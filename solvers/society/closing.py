@@ -1,0 +1,126 @@
+"""Starts where the fingers meet the object as the hand closes around it.
+
+The nearest-surface-point start puts every site on the side of the object the fingertips
+happen to face, so the sites rarely oppose each other (the Utah/MIT hand's four fingers all
+on the cylinder's near half). This search does what a hand does: from a hand pose, each
+finger closes from an open pre-shape and its site is where its fingertip first touches the
+object. A finger's closing sweep runs between its joint limits (its first joint, the
+abduction, held at nominal), in either sense; of the sweeps that touch, the combination
+chosen is the one whose contact normals cancel best (sum_i n_i smallest: opposing sites, the
+virtual fingers of Arbib et al.) among those that keep the hand out of the object.
+
+Hand poses tried: the automatic pose (the palm facing the object's -x side) at several
+depths, each shifted across the palm (along its z axis, where the thumb opposes the fingers)
+by fractions of the object's extent. Every start found is scored by its task error; the
+Conditioning agent plans from the best few and keeps the best plan. Deterministic.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from robot_models.arrays import Array
+from robot_models.hand import Hand
+from robot_models.surfaces.base import SurfacePoint
+from solvers.society.clearance import HandClearance
+from solvers.society.holding import HandSites
+from solvers.society.initial_state import auto_hand_pose, park_idle
+from solvers.society.plan import PlanProblem
+from solvers.society.state import GraspState, Site
+
+DEPTHS = (1.0, 0.6, 0.3, 0.15, 0.0)  # automatic-pose depths tried (see ``auto_hand_pose``)
+SHIFTS = (-0.4, -0.2, 0.0, 0.2, 0.4)  # across the palm, in units of the object's extent
+SWEEP_STEPS = 40  # joint-space steps of a closing sweep
+MAX_PENETRATION = 0.002  # [m] the deepest a start's links may sit in the object
+
+
+@dataclass(frozen=True)
+class Touch:
+    """Where a finger's fingertip first meets the object along one closing sweep."""
+
+    point: SurfacePoint  # object frame
+    q: Array  # the finger's joints at the touch
+
+
+def closing_touches(
+    hand: Hand, finger: str, problem: PlanProblem, T_world_palm: Array
+) -> list[Touch]:
+    """The touches of ``finger`` closing in either sense from the hand pose (0, 1 or 2)."""
+    f = hand.finger(finger)
+    surface = problem.surface
+    R, p = T_world_palm[:3, :3], T_world_palm[:3, 3]
+    touches = []
+    for start, end in ((f.lower, f.upper), (f.upper, f.lower)):
+        a, b = start.copy(), end.copy()
+        a[0] = b[0] = f.nominal[0]
+        for k, s in enumerate(np.linspace(0.0, 1.0, SWEEP_STEPS + 1)):
+            q = a + s * (b - a)
+            tip = R @ f.fingertip(q) + p
+            gap = surface.signed_distance(surface.to_object(tip)) - f.tip_radius
+            if gap <= 0.0:
+                if k > 0:  # a sweep that starts inside the object is no opening
+                    touches.append(Touch(surface.project_world(tip), q))
+                break
+    return touches
+
+
+def closing_state(
+    problem: PlanProblem, hand: Hand, clearance: HandClearance | None, T_world_palm: Array
+) -> GraspState | None:
+    """The sites where the hand, closing from ``T_world_palm``, meets the object: the
+    clear combination of sweeps with the best-cancelling normals, or None."""
+    touches = [closing_touches(hand, n, problem, T_world_palm) for n in problem.fingers]
+    if any(not t for t in touches):
+        return None
+    best: tuple[float, GraspState] | None = None
+    for combo in itertools.product(*touches):
+        sites = tuple(
+            Site(n, t.point, n in problem.fixed)
+            for n, t in zip(problem.fingers, combo, strict=True)
+        )
+        joints = {n: t.q for n, t in zip(problem.fingers, combo, strict=True)}
+        state = GraspState(problem.surface, sites, T_world_palm, joints)
+        opposition = float(np.linalg.norm(sum(t.point.normal for t in combo)))
+        if best is not None and opposition >= best[0]:
+            continue
+        state = park_idle(problem, state, clearance)
+        if clearance is not None and clearance.minimum(state) < -MAX_PENETRATION:
+            continue
+        best = (opposition, state)
+    return None if best is None else best[1]
+
+
+def closing_starts(
+    problem: PlanProblem, sites: HandSites, clearance: HandClearance | None
+) -> list[GraspState]:
+    """Every start the closing search finds, fingers solved onto their sites and clear of
+    the object (the IK puts each fingertip the virtual margin off its site)."""
+    if problem.hand_pose is not None:
+        poses = [problem.hand_pose]
+    else:
+        depths = DEPTHS if problem.initial_depth is None else (problem.initial_depth,)
+        near = problem.surface.project(np.array([-10 * problem.surface.bounding_radius, 0, 0]))
+        extent = -float(near.position[0])
+        poses = []
+        for d in depths:
+            T = auto_hand_pose(replace(problem, initial_depth=d))
+            for s in SHIFTS:
+                shift = np.eye(4)
+                shift[2, 3] = s * extent
+                poses.append(T @ shift)
+    out = []
+    for T in poses:
+        state = closing_state(problem, sites.hand, clearance, T)
+        if state is None:
+            continue
+        solved = sites.solve_fingers(state, T)
+        if solved is None:
+            continue
+        held = park_idle(problem, state.with_hand(T, solved[0]), clearance)
+        if clearance is not None and clearance.minimum(held) < -MAX_PENETRATION:
+            continue
+        out.append(held)
+    return out
