@@ -349,3 +349,21 @@ def test_a_solver_fault_falls_back_to_the_second_solver(monkeypatch) -> None:
     plan = agent.run()
     assert plan.status == "best_effort" and agent.model.fallbacks > 0
     assert np.isfinite(plan.error.error) and plan.metrics.wrench_rank == 5
+
+
+@pytest.mark.parametrize(
+    "name", ["fig4_two_sites", "fig5_index_isotropic", "fig6_index_minus_y", "fig7_four_fingers"]
+)
+def test_the_papers_error_model_plans_the_four_experiments(workspace_cache, name: str) -> None:
+    """``error_model: "paper"`` (E = T - sum mag_i b_i) plans each experiment through the
+    planner: a finite error, never above the start's, and a status that is a plan's, not a
+    failure (its forces give the migration its linearization)."""
+    cache, params = workspace_cache
+    doc = json.loads((EXAMPLES / f"{name}.json").read_text())
+    doc.setdefault("options", {})["error_model"] = "paper"
+    plan = run_plan(PlanRequest.model_validate(doc), cache, params)
+    assert plan.status in ("met", "best_effort"), plan.message
+    errors = [t.task_error for t in plan.trajectory]
+    assert all(e is not None and np.isfinite(e) for e in errors)
+    assert errors[-1] <= errors[0] + 1e-9
+    assert plan.metrics.task_error is not None and np.isfinite(plan.metrics.task_error)
