@@ -178,8 +178,9 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _figures(args: argparse.Namespace) -> int:
+    """Plan each example; write its figure <name>.png and summary <name>.json into --out."""
     from schemas.plan import PlanRequest
-    from service.figures import render
+    from service.figures import render, summary_json
     from service.planning import run_plan
 
     out = Path(args.out)
@@ -189,20 +190,22 @@ def _figures(args: argparse.Namespace) -> int:
         resolution=settings.workspace_resolution, samples=settings.workspace_samples
     )
     names = args.only or EXAMPLE_PLANS
+    for name in names:
+        if not (examples_dir() / f"{name}.json").is_file():
+            raise UsageError(f"no example {name!r}; examples: {', '.join(EXAMPLE_PLANS)}")
     for k, name in enumerate(names, start=1):
         path = examples_dir() / f"{name}.json"
-        if not path.is_file():
-            raise UsageError(f"no example {name!r}; examples: {', '.join(EXAMPLE_PLANS)}")
         print(f"[{k}/{len(names)}] {name}: planning", file=sys.stderr, flush=True)
         req = PlanRequest.model_validate_json(path.read_text(encoding="utf-8"))
         plan = run_plan(req, settings.cache_dir, params, _progress_line)
-        png = render(req, plan, name)
-        target = out / f"{name}.png"
-        tmp = target.with_name(target.name + ".tmp")
-        tmp.write_bytes(png)
-        tmp.replace(target)
+        files = {"png": render(req, plan, name), "json": summary_json(name, plan, params)}
+        for ext, content in files.items():
+            target = out / f"{name}.{ext}"
+            tmp = target.with_name(target.name + ".tmp")
+            tmp.write_bytes(content)
+            tmp.replace(target)
         print(
-            f"{target}: {plan.status}, task error {plan.metrics.task_error:.4g}, "
+            f"{out / name}.png, .json: {plan.status}, task error {plan.metrics.task_error:.4g}, "
             f"rank {plan.metrics.wrench_rank}, {plan.solver.total_time_s:.2f} s"
         )
     return 0
@@ -260,7 +263,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the plan to this file instead of stdout")
     p.set_defaults(run=_plan)
     p = sub.add_parser("figures", help="plan the paper's experiments and draw their figures")
-    p.add_argument("--out", default="docs/figures", help="folder for the PNGs (docs/figures)")
+    p.add_argument("--out", default="docs/figures", help="folder for the PNGs and summaries")
     p.add_argument("--only", nargs="+", metavar="EXAMPLE", help="just these examples")
     p.set_defaults(run=_figures)
     p = sub.add_parser(
