@@ -1,9 +1,11 @@
 """Regenerate docs/benchmarks.md: run every benchmark in turn and write their tables.
 
-    python benchmarks/report.py [--quick]
+    python benchmarks/report.py [--quick] [--only SCRIPT ...]
 
-About 6 minutes on 2 cores (workspace models from the settings' cache; the first run builds
-them). Each section says what it measures; the figures are this run's.
+About 12 minutes on 2 cores (workspace models from the settings' cache; the first run builds
+them). Each section says what it measures; the figures are this run's. ``--only grasps.py``
+runs just that section and splices it into the existing docs/benchmarks.md (replacing the
+section of the same title, or appending it), leaving the other sections as they are.
 """
 
 from __future__ import annotations
@@ -58,12 +60,69 @@ SECTIONS = [
         "cylinder long enough for all of them; workspace models at 2^14 samples; at most 40 "
         "iterations.",
     ),
+    (
+        "Grasp suite: force closure, grip forces and met, against an independent existence check",
+        "grasps.py",
+        ["--seed", "0"],
+        "48 plan requests generated from the seed (`benchmarks/grasps.py`): the Utah/MIT-style "
+        "and the Allegro hand, three fingers (the thumb and two others) and four, cylinders, "
+        "spheres, ellipsoids and rounded boxes of 2.2-5.5 cm radii / semi-axes / half extents "
+        "(cylinders 8-20 cm long) at (0.5, 0, 0.3) m offset by up to 2 cm and turned about z, "
+        "mu in {0.3, 0.5, 0.8}, masses 0.05-0.5 kg under gravity, the stability task [1]*6, "
+        "default options; each planned by `service.planning.run_plan` as `grasp-society plan` "
+        "does. **Whether a closing grasp exists** is decided without the planner, by a "
+        "brute-force search: 800 surface samples, 1000 random hand poses (uniform rotations, "
+        "the object's centre around the fingers' workspace centroids); in each pose, the "
+        "points each finger reaches (its fingertip-centre target, the tip radius and the "
+        "virtual margin off the surface, inside its workspace model's reachable bins, eroded "
+        "by one bin); of those, layouts ranked by how well the thumb opposes the other fingers; "
+        "the best 60 checked exactly: rank 6 and a strictly interior internal force "
+        "(`force_closure_margin` on `object_only_system`, the request's mu), every finger's IK "
+        "lookup reaching its target within its joint limits, and the whole hand (touching "
+        "fingertips included) within 2 mm of the object's surface (coal). A layout that "
+        "passes is a witness; the search can miss a grasp, never invent one, and a plan in "
+        "force closure is a witness too, so *closing grasp exists* counts the requests with "
+        "either. **force closure**: the plan's contacts in force closure (rank 6, epsilon > 0); "
+        "**holds**: its grip forces exist (`forces.holds`: the weight and the minimum normal "
+        "force inside the safety cones, within the fingers' torques); **met**: status `met` "
+        "(force closure and holds); epsilon, task error, grip margin (min_i mu f_n,i - "
+        "|f_t,i|, of the plans that hold) are medians; wall is the wall time of `run_plan` "
+        "(workspace models loaded from the disk cache), CPU its process time (on this shared "
+        "machine other work stretches the wall time, and a plan whose wall time passes its "
+        "10 s `deadline_s` ends `deadline`). The witness column gives the "
+        "witness's own epsilon and whether grip forces hold it (the same analysis as a plan's). "
+        "Target (issue 11): force closure on at least 95 % of the requests for which a "
+        "closing grasp exists.",
+    ),
 ]
+
+
+def splice(lines: list[str], sections: dict[str, list[str]]) -> list[str]:
+    """The report's lines with each given section (by its title) replaced, or appended."""
+    out: list[str] = []
+    skipping = False
+    for line in lines:
+        if line.startswith("## "):
+            title = line[3:]
+            skipping = title in sections
+            if skipping:
+                out += sections.pop(title)
+        if not skipping:
+            out.append(line)
+    for body in sections.values():
+        out += ["", *body]
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
+    ap.add_argument(
+        "--only",
+        nargs="+",
+        choices=[s[1] for s in SECTIONS],
+        help="run only these sections and splice them into the existing report",
+    )
     args = ap.parse_args()
     out = [
         "# Benchmarks",
@@ -74,13 +133,17 @@ def main() -> None:
         "and noisy: compare within a table. Solver choices: docs/solvers.md.",
         "",
     ]
+    sections: dict[str, list[str]] = {}
     for title, script, extra, prose in SECTIONS:
+        if args.only and script not in args.only:
+            continue
         if args.quick:
             extra = {
                 "subproblems.py": ["--repeat", "30", "--sizes", "1", "4"],
                 "plans.py": ["--repeat", "1"],
                 "performance.py": ["--quick"],
                 "many_fingers.py": ["--repeat", "1", "--fingers", "8"],
+                "grasps.py": ["--quick"],
             }[script]
         print(f"running {script} ...", file=sys.stderr, flush=True)
         res = subprocess.run(
@@ -92,12 +155,17 @@ def main() -> None:
         tables = [
             line
             for line in res.stdout.splitlines()
-            if line.startswith(("|", "unit:", "throughput")) or not line.strip()
+            if line.startswith(("|", "unit:", "throughput", "grasp suite:")) or not line.strip()
         ]
         cmd = f"`python benchmarks/{script} {' '.join(extra)}`"
-        out += [f"## {title}", "", prose, "", cmd, "", *tables, ""]
+        body = [f"## {title}", "", prose, "", cmd, "", *tables, ""]
         if res.returncode:
-            out += ["**This section failed:**", "", "```", res.stderr[-2000:], "```", ""]
+            body += ["**This section failed:**", "", "```", res.stderr[-2000:], "```", ""]
+        sections[title] = body
+    if args.only:
+        out = splice(DOCS.read_text().splitlines(), sections)
+    else:
+        out += [line for body in sections.values() for line in body]
     DOCS.write_text("\n".join(out).rstrip() + "\n")
     print(DOCS)
 
