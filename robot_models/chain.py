@@ -18,6 +18,33 @@ from robot_models.arrays import Array
 from robot_models.errors import ConfigurationError, SpecError
 from robot_models.urdf import frame_id
 
+MAX_REVOLUTE = 4 * np.pi  # [rad] the largest |limit| of a revolute joint
+MAX_PRISMATIC = 1.0  # [m] the largest |limit| of a prismatic joint
+MIN_RANGE = 1e-6  # [rad or m] upper - lower at least this: a joint must move
+
+
+def _checked_joint(name: str, S: Array, lower: float, upper: float) -> tuple[bool, Array]:
+    """(revolute, unit axis) of a 1-dof joint from its motion subspace S (6,) [linear;
+    angular]; SpecError for a zero or non-finite axis, or limits that are not finite,
+    within the sane range and apart by MIN_RANGE."""
+    lin, ang = S[:3], S[3:]
+    if not np.all(np.isfinite(S)) or max(np.linalg.norm(lin), np.linalg.norm(ang)) < 0.5:
+        raise SpecError(f"joint {name!r} has a zero or non-finite axis")
+    revolute = bool(np.linalg.norm(ang) > 0.5)
+    most = MAX_REVOLUTE if revolute else MAX_PRISMATIC
+    unit = "rad" if revolute else "m"
+    if not (np.isfinite(lower) and np.isfinite(upper)) or max(abs(lower), abs(upper)) > most:
+        raise SpecError(
+            f"joint {name!r} needs finite limits within +-{most:.4g} {unit}, "
+            f"got [{lower:g}, {upper:g}]"
+        )
+    if upper - lower < MIN_RANGE:
+        raise SpecError(
+            f"joint {name!r} cannot move: its limits [{lower:g}, {upper:g}] are equal or inverted"
+        )
+    axis = ang if revolute else lin
+    return revolute, axis / np.linalg.norm(axis)
+
 
 @dataclass(frozen=True)
 class ChainJoint:
@@ -60,15 +87,16 @@ class KinematicChain:
             jm = model.joints[jid]
             if jm.nq != 1 or jm.nv != 1:
                 raise SpecError(
-                    f"joint {model.names[jid]!r} ({jm.shortname()}) is not a 1-dof revolute "
-                    "or prismatic joint"
+                    f"joint {model.names[jid]!r} is not a 1-dof revolute or prismatic joint "
+                    "(a continuous joint has no limits: make it revolute, with limits)"
                 )
             jd = jm.createData()
             jm.calc(jd, np.zeros(1))
-            S = np.asarray(jd.S).reshape(6)
-            lin, ang = S[:3], S[3:]
-            revolute = bool(np.linalg.norm(ang) > 0.5)
-            axis = ang if revolute else lin
+            lower = float(model.lowerPositionLimit[jm.idx_q])
+            upper = float(model.upperPositionLimit[jm.idx_q])
+            with np.errstate(invalid="ignore"):
+                S = np.asarray(jd.S, dtype=float).reshape(6)
+            revolute, axis = _checked_joint(model.names[jid], S, lower, upper)
             M = model.jointPlacements[jid]
             joints.append(
                 ChainJoint(
@@ -77,10 +105,10 @@ class KinematicChain:
                     q_index=jm.idx_q,
                     v_index=jm.idx_v,
                     placement=np.asarray(M.homogeneous, dtype=float).copy(),
-                    axis=axis / np.linalg.norm(axis),
+                    axis=axis,
                     revolute=revolute,
-                    lower=float(model.lowerPositionLimit[jm.idx_q]),
-                    upper=float(model.upperPositionLimit[jm.idx_q]),
+                    lower=lower,
+                    upper=upper,
                 )
             )
         self.joints: tuple[ChainJoint, ...] = tuple(joints)

@@ -50,3 +50,13 @@ class ConfigurationError(RobotModelError, ValueError):
 
 class ShapeError(RobotModelError):
     """An object shape was given invalid parameters (non-positive sizes, bad pose)."""
+
+
+class ModelLimitError(UnsafeURDFError):
+    """A hand beyond what this installation takes (fingers, joints, links, collision
+    shapes, sizes): refused before any model is built. ``limit`` names the limit."""
+
+    def __init__(self, message: str, limit: str, most: float) -> None:
+        super().__init__(message)
+        self.limit = limit
+        self.most = most

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
 from robot_models.arm import Arm
-from robot_models.errors import ModelUnavailableError, UnknownModelError
+from robot_models.errors import ModelUnavailableError, RobotModelError, UnknownModelError
 from robot_models.hand import Hand
 from robot_models.spec import ERD_PREFIX, ArmSpec, HandSpec, load_spec, resolve_urdf_path
 
+log = logging.getLogger(__name__)
 _HERE = Path(__file__).resolve().parent
 SPEC_DIRS = (_HERE / "urdf", _HERE / "specs")
 _EXTRA_DIRS: list[Path] = []  # folders of uploaded hands (spec JSON beside its URDF)
@@ -25,8 +27,12 @@ def add_spec_dir(folder: Path) -> None:
 
 
 def refresh() -> None:
-    """Forget the scanned entries (after a new spec was written)."""
+    """Forget the scanned entries (after a spec was written or removed) and the hands
+    loaded from uploaded specs (a name may now be another hand's)."""
+    uploaded = [n for n, e in _entries().items() if e.source == "uploaded"]
     _entries.cache_clear()
+    for name in uploaded:
+        _hands.pop(name, None)
 
 
 @dataclass(frozen=True)
@@ -54,7 +60,14 @@ def _entries() -> dict[str, ModelEntry]:
             out[spec.name] = ModelEntry(spec, source)
     for folder in _EXTRA_DIRS:
         for path in sorted(folder.glob("*.json")):
-            spec = load_spec(path)
+            try:
+                spec = load_spec(path)
+            except RobotModelError as exc:  # e.g. a name written before the name rule
+                log.warning("uploaded spec %s skipped: %s", path.name, exc)
+                continue
+            if path.stem != spec.name or not isinstance(spec, HandSpec):
+                log.warning("uploaded spec %s skipped: not the hand %r", path.name, spec.name)
+                continue
             if spec.name not in out:  # an upload never shadows a bundled model
                 out[spec.name] = ModelEntry(spec, "uploaded")
     return out
@@ -84,10 +97,15 @@ def arm_spec(name: str) -> ArmSpec:
     return entry.spec
 
 
-@cache
+_hands: dict[str, Hand] = {}
+
+
 def load_hand(name: str) -> Hand:
-    """The named hand, loaded once per process."""
-    return Hand.from_spec(hand_spec(name))
+    """The named hand, loaded once per process (an uploaded one again after ``refresh``)."""
+    hand = _hands.get(name)
+    if hand is None:
+        hand = _hands[name] = Hand.from_spec(hand_spec(name))
+    return hand
 
 
 @cache

@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import tomllib
+import unicodedata
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +33,14 @@ from typing import Any
 from robot_models.errors import SpecError
 
 ERD_PREFIX = "example-robot-data:"
+# The one name rule of the API (schemas.common.NAME_PATTERN, the same pattern): after NFC,
+# an ASCII letter then up to 63 letters, digits, '_', '.', '-'. Spec, finger, frame and
+# nominal joint names follow it, so every name a spec gives can be named in a request.
+NAME_PATTERN = r"^[A-Za-z][A-Za-z0-9_.\-]{0,63}$"
+_NAME = re.compile(NAME_PATTERN.replace("$", r"\Z"))
+MAX_TIP_RADIUS = 0.1  # [m]
+MAX_FORCE_LIMIT = 1e4  # [N]
+MAX_DESCRIPTION = 1000  # [characters]
 
 
 @dataclass(frozen=True)
@@ -79,6 +89,25 @@ class ArmSpec:
     source_dir: Path | None = None
 
 
+def valid_name(value: object) -> str | None:
+    """``value`` in NFC when it follows the name rule, else None."""
+    if not isinstance(value, str):
+        return None
+    name = unicodedata.normalize("NFC", value)
+    return name if _NAME.match(name) else None
+
+
+def _name(value: object, what: str, where: str) -> str:
+    name = valid_name(value)
+    if name is None:
+        shown = repr(value)[:80] if isinstance(value, str) else type(value).__name__
+        raise SpecError(
+            f"{where}: {what} {shown} breaks the name rule: a letter, then up to 63 "
+            "letters, digits, '_', '.' or '-'"
+        )
+    return name
+
+
 def _text(data: Mapping[str, Any], key: str, where: str) -> str:
     value = data.get(key)
     if not isinstance(value, str) or not value:
@@ -86,13 +115,20 @@ def _text(data: Mapping[str, Any], key: str, where: str) -> str:
     return value
 
 
-def _positive(value: Any, key: str, where: str) -> float:
+def _positive(value: Any, key: str, where: str, most: float = math.inf) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise SpecError(f"{where}: {key!r} must be a number")
     x = float(value)
-    if not math.isfinite(x) or x <= 0:
-        raise SpecError(f"{where}: {key!r} must be finite and > 0, got {value!r}")
+    if not math.isfinite(x) or x <= 0 or x > most:
+        raise SpecError(f"{where}: {key!r} must be finite, > 0 and <= {most:g}, got {value!r}")
     return x
+
+
+def _description(data: Mapping[str, Any], where: str) -> str:
+    value = data.get("description", "")
+    if not isinstance(value, str) or len(value) > MAX_DESCRIPTION:
+        raise SpecError(f"{where}: 'description' must be text of at most {MAX_DESCRIPTION}")
+    return value
 
 
 def _nominal(data: Mapping[str, Any], where: str) -> dict[str, float]:
@@ -101,9 +137,10 @@ def _nominal(data: Mapping[str, Any], where: str) -> dict[str, float]:
         raise SpecError(f"{where}: 'nominal' must be a table of joint name -> angle")
     out: dict[str, float] = {}
     for k, v in raw.items():
+        name = _name(k, "nominal joint", where)
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise SpecError(f"{where}: nominal[{k!r}] must be a finite number")
-        out[str(k)] = float(v)
+            raise SpecError(f"{where}: nominal[{name!r}] must be a finite number")
+        out[name] = float(v)
     return out
 
 
@@ -125,7 +162,8 @@ def parse_spec(data: Mapping[str, Any], source_dir: Path | None = None) -> HandS
     if not isinstance(data, Mapping):
         raise SpecError("a spec must be a table (mapping)")
     kind = data.get("kind", "hand")
-    where = f"spec {data.get('name', '?')!r}"
+    name = _name(data.get("name"), "name", "spec")
+    where = f"spec {name!r}"
     if kind == "hand":
         unknown = set(data) - _HAND_KEYS
         if unknown:
@@ -136,7 +174,8 @@ def parse_spec(data: Mapping[str, Any], source_dir: Path | None = None) -> HandS
         if not isinstance(raw_fingers, Mapping) or not raw_fingers:
             raise SpecError(f"{where}: 'fingers' must name at least one finger")
         fingers = []
-        for fname, f in raw_fingers.items():
+        for raw_name, f in raw_fingers.items():
+            fname = _name(raw_name, "finger name", where)
             if not isinstance(f, Mapping):
                 raise SpecError(f"{where}: finger {fname!r} must be a table")
             extra = set(f) - {"tip_frame", "tip_radius"}
@@ -145,19 +184,20 @@ def parse_spec(data: Mapping[str, Any], source_dir: Path | None = None) -> HandS
             fw = f"{where}, finger {fname!r}"
             fingers.append(
                 FingerSpec(
-                    name=str(fname),
-                    tip_frame=_text(f, "tip_frame", fw),
-                    tip_radius=_positive(f.get("tip_radius"), "tip_radius", fw),
+                    name=fname,
+                    tip_frame=_name(f.get("tip_frame"), "tip_frame", fw),
+                    tip_radius=_positive(f.get("tip_radius"), "tip_radius", fw, MAX_TIP_RADIUS),
                 )
             )
+        force_limit = data.get("force_limit", 10.0)
         return HandSpec(
-            name=_text(data, "name", where),
+            name=name,
             urdf=_text(data, "urdf", where),
-            palm_frame=_text(data, "palm_frame", where),
+            palm_frame=_name(data.get("palm_frame"), "palm_frame", where),
             fingers=tuple(fingers),
             nominal=_nominal(data, where),
-            force_limit=_positive(data.get("force_limit", 10.0), "force_limit", where),
-            description=str(data.get("description", "")),
+            force_limit=_positive(force_limit, "force_limit", where, MAX_FORCE_LIMIT),
+            description=_description(data, where),
             source_dir=source_dir,
         )
     if kind == "arm":
@@ -165,12 +205,12 @@ def parse_spec(data: Mapping[str, Any], source_dir: Path | None = None) -> HandS
         if unknown:
             raise SpecError(f"{where}: unknown keys {sorted(unknown)}; allowed {sorted(_ARM_KEYS)}")
         return ArmSpec(
-            name=_text(data, "name", where),
+            name=name,
             urdf=_text(data, "urdf", where),
-            base_frame=_text(data, "base_frame", where),
-            flange_frame=_text(data, "flange_frame", where),
+            base_frame=_name(data.get("base_frame"), "base_frame", where),
+            flange_frame=_name(data.get("flange_frame"), "flange_frame", where),
             nominal=_nominal(data, where),
-            description=str(data.get("description", "")),
+            description=_description(data, where),
             source_dir=source_dir,
         )
     raise SpecError(f"{where}: kind must be 'hand' or 'arm', got {kind!r}")

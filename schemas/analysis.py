@@ -10,12 +10,15 @@ from schemas.common import (
     MAX_CONTACTS,
     MAX_JOINTS,
     Finite,
+    ForceLimit,
+    Gravity,
+    JointPosition,
+    Load,
+    Magnitude,
     Name,
-    NonNegative,
     Pose,
-    Positive,
+    Position,
     Vector3,
-    Vector6,
     WireModel,
 )
 from schemas.objects import ObjectModel
@@ -23,14 +26,23 @@ from schemas.objects import ObjectModel
 
 class Task(WireModel):
     """Omega_R (magnitudes per degree of freedom, both senses) and Omega_T (the anticipated
-    load the fingers must exert), [N, N m]; in the object frame unless ``frame`` says world."""
+    load the fingers must exert), [N, N m]; in the object frame unless ``frame`` says world.
+    A task asks for something: not every magnitude and load zero."""
 
-    stability: Annotated[list[NonNegative], Field(min_length=6, max_length=6)] = Field(
+    stability: Annotated[list[Magnitude], Field(min_length=6, max_length=6)] = Field(
         default_factory=lambda: [1.0] * 6
     )
-    anticipated: Vector6 = Field(default_factory=lambda: [0.0] * 6)
+    anticipated: Annotated[list[Load], Field(min_length=6, max_length=6)] = Field(
+        default_factory=lambda: [0.0] * 6
+    )
     frame: Literal["object", "world"] = "object"
-    torque_scale: Positive | None = None
+    torque_scale: Annotated[float, Field(ge=1e-4, le=100, allow_inf_nan=False)] | None = None
+
+    @model_validator(mode="after")
+    def _not_empty(self) -> Task:
+        if not any(self.stability) and not any(self.anticipated):
+            raise ValueError("the task is empty: every stability magnitude and load is 0")
+        return self
 
 
 class Grip(WireModel):
@@ -44,7 +56,7 @@ class Grip(WireModel):
 class ContactSpec(WireModel):
     """A contact given by a world point (projected onto the object) or by a finger."""
 
-    position: Vector3 | None = None
+    position: Position | None = None
     finger: Name | None = None
 
     @model_validator(mode="after")
@@ -67,11 +79,11 @@ class AnalysisRequest(WireModel):
     friction: Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)] = 0.5
     hand: Name | None = None
     hand_pose: Pose | None = None
-    joints: Annotated[dict[Name, Finite], Field(max_length=MAX_JOINTS)] = Field(
+    joints: Annotated[dict[Name, JointPosition], Field(max_length=MAX_JOINTS)] = Field(
         default_factory=dict
     )
-    force_limit: Positive | None = None
-    gravity: Vector3 | None = None  # [m/s^2] world frame; (0, 0, -9.81) with object.mass
+    force_limit: ForceLimit | None = None
+    gravity: Gravity | None = None  # [m/s^2] world frame; (0, 0, -9.81) with object.mass
     grip: Grip = Field(default_factory=Grip)
     options: AnalysisOptions = Field(default_factory=AnalysisOptions)
 

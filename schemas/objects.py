@@ -4,9 +4,12 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
-from schemas.common import NonNegative, Pose, Positive, Vector3, WireModel
+from schemas.common import Length, NonNegative, Pose, WireModel
+
+# Object sizes [m] lie in [MIN_LENGTH, MAX_LENGTH] (schemas.common).
+Lengths3 = Annotated[list[Length], Field(min_length=3, max_length=3)]
 
 
 def _origin() -> Pose:
@@ -25,26 +28,36 @@ class CylinderObject(ObjectBase):
     """A capped cylinder about its z axis; default the paper's 4 in diameter."""
 
     type: Literal["cylinder"] = "cylinder"
-    radius: Positive = 0.0508
-    height: Positive = 0.2
+    radius: Length = 0.0508
+    height: Length = 0.2
 
 
 class SphereObject(ObjectBase):
     type: Literal["sphere"] = "sphere"
-    radius: Positive
+    radius: Length
 
 
 class EllipsoidObject(ObjectBase):
     type: Literal["ellipsoid"] = "ellipsoid"
-    semi_axes: Vector3
+    semi_axes: Lengths3
 
 
 class BoxObject(ObjectBase):
-    """A box with rounded edges: half extents [m] and edge radius [m]."""
+    """A box with rounded edges: half extents [m] and an edge radius [m] no larger than the
+    smallest half extent."""
 
     type: Literal["box"] = "box"
-    half_extents: Vector3
-    edge_radius: Positive
+    half_extents: Lengths3
+    edge_radius: Length
+
+    @model_validator(mode="after")
+    def _edge_fits(self) -> BoxObject:
+        if self.edge_radius > min(self.half_extents):
+            raise ValueError(
+                f"edge_radius {self.edge_radius} exceeds the smallest half extent "
+                f"{min(self.half_extents)}"
+            )
+        return self
 
 
 ObjectModel = Annotated[

@@ -18,11 +18,14 @@ from schemas.analysis import (
 )
 from schemas.common import (
     MAX_CONTACTS,
+    Coordinate,
     Finite,
+    ForceLimit,
+    Gravity,
     Name,
     Pose,
     PoseOut,
-    Positive,
+    Position,
     Vector3,
     WireModel,
 )
@@ -32,9 +35,9 @@ from schemas.objects import CylinderObject, ObjectModel
 class InitialContact(WireModel):
     """A site's starting point: surface coordinates (u, v) or a world point (projected)."""
 
-    u: Finite | None = None
-    v: Finite | None = None
-    position: Vector3 | None = None
+    u: Coordinate | None = None
+    v: Coordinate | None = None
+    position: Position | None = None
 
     @model_validator(mode="after")
     def _one_of(self) -> InitialContact:
@@ -62,7 +65,7 @@ class PlanOptions(WireModel):
     error_model: Literal["socp", "paper"] = "socp"
     capability: Literal["ellipsoid", "torque"] = "ellipsoid"
     hand_method: Literal["virtual", "qp"] = "virtual"
-    force_limit: Positive | None = None
+    force_limit: ForceLimit | None = None
     # The automatic hand pose's depth (1: fingertips just off the object's near side, 0: the
     # object's centre at their mean); unset, a few depths are searched (docs/planner.md).
     initial_depth: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] | None = None
@@ -102,7 +105,7 @@ class PlanRequest(WireModel):
     )
     task: Task = Field(default_factory=Task)
     friction: Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)] = 0.5
-    gravity: Vector3 | None = None  # [m/s^2] world frame; (0, 0, -9.81) with object.mass
+    gravity: Gravity | None = None  # [m/s^2] world frame; (0, 0, -9.81) with object.mass
     grip: Grip = Field(default_factory=Grip)
     initial: Initial = Field(default_factory=Initial)
     options: PlanOptions = Field(default_factory=PlanOptions)

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from schemas.common import WireModel
+from pydantic import Field
+
+from schemas.common import MAX_CONTACTS, MAX_JOINTS, ForceLimit, JointPosition, Name, WireModel
 
 
 class Job(WireModel):
@@ -64,5 +66,28 @@ class SolverInfo(WireModel):
 
 
 class Health(WireModel):
-    status: Literal["ok"]
+    status: Literal["ok", "warming"]  # warming: the bundled workspace models are being built
     version: str
+
+
+class FingerUpload(WireModel):
+    """One finger of an uploaded hand: the frame at its fingertip sphere's centre and the
+    sphere's radius [m]."""
+
+    tip_frame: Name
+    tip_radius: Annotated[float, Field(gt=0, le=0.1, allow_inf_nan=False)]
+
+
+class HandUpload(WireModel):
+    """The spec of an uploaded hand (``POST /v1/models/hands``, form field ``spec``, JSON):
+    what its URDF alone does not say. Every name follows the name rule."""
+
+    name: Name
+    kind: Literal["hand"] = "hand"
+    palm_frame: Name
+    fingers: Annotated[dict[Name, FingerUpload], Field(min_length=1, max_length=MAX_CONTACTS)]
+    nominal: Annotated[dict[Name, JointPosition], Field(max_length=MAX_JOINTS)] = Field(
+        default_factory=dict
+    )  # per joint [rad or m]; default mid-range
+    force_limit: ForceLimit = 10.0  # [N] per fingertip
+    description: Annotated[str, Field(max_length=1000)] = ""

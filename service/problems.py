@@ -22,10 +22,16 @@ class ProblemError(Exception):
     """Raise in a route to answer with a problem."""
 
     def __init__(
-        self, status: int, title: str, detail: str | None = None, type_: str = "about:blank"
+        self,
+        status: int,
+        title: str,
+        detail: str | None = None,
+        type_: str = "about:blank",
+        headers: dict[str, str] | None = None,
     ) -> None:
         super().__init__(detail or title)
         self.status, self.title, self.detail, self.type = status, title, detail, type_
+        self.headers = headers or {}
 
 
 def problem_response(
@@ -69,7 +75,9 @@ def install(app: FastAPI) -> None:
 
     @app.exception_handler(ProblemError)
     async def _problem(request: Request, exc: ProblemError) -> JSONResponse:
-        return problem_response(exc.status, exc.title, exc.detail, request, exc.type)
+        response = problem_response(exc.status, exc.title, exc.detail, request, exc.type)
+        response.headers.update(exc.headers)
+        return response
 
     @app.exception_handler(UnknownModelError)
     async def _unknown(request: Request, exc: UnknownModelError) -> JSONResponse:

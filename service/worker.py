@@ -5,6 +5,7 @@ It answers with one message: ``Planned`` (the plan and its hand's packets, JSON)
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 import traceback
@@ -25,6 +26,20 @@ class Planned:
 class Failed:
     kind: FailureKind
     detail: str
+
+
+MAX_DETAIL = 500  # [characters] of a failure's reason
+
+
+def failed(exc: BaseException) -> Failed:
+    """The job's failure: bad input says what was wrong (its message, never its class);
+    anything else is internal, logged here (the worker's stderr) and reported plainly."""
+    kind = failure_kind(exc)
+    if kind is FailureKind.INTERNAL:
+        traceback.print_exception(exc, file=sys.stderr)
+        return Failed(kind, "an unexpected error in the planner; it was logged")
+    text = " ".join(str(exc).split()) or "the planner refused the request"
+    return Failed(kind, text[:MAX_DETAIL])
 
 
 def _watch(server_pid: int) -> None:
@@ -74,8 +89,7 @@ def plan_worker(
         planned = plan_grasp(req, plan_id, Path(cache_dir), params)
         reply = Planned(planned.plan.model_dump_json(), stored_hand_commands(planned.hand_commands))
     except Exception as exc:  # reported to the job, never raised in the server
-        last = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        reply = Failed(failure_kind(exc), last)
+        reply = failed(exc)
     try:
         conn.send(reply)
     finally:

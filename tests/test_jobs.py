@@ -70,7 +70,7 @@ def test_the_worker_sends_invalid_request_for_bad_input() -> None:
     assert "pinky" in reply.detail
     reply = _run_worker("{not json")
     assert isinstance(reply, Failed) and reply.kind is FailureKind.INVALID_REQUEST
-    assert "InvalidRequestError: invalid request: (body): Invalid JSON" in reply.detail
+    assert reply.detail.startswith("invalid request: (body): Invalid JSON")
 
 
 def test_the_worker_sends_internal_for_an_unexpected_error(monkeypatch) -> None:
@@ -81,7 +81,10 @@ def test_the_worker_sends_internal_for_an_unexpected_error(monkeypatch) -> None:
 
     monkeypatch.setattr(service.planning, "plan_grasp", boom)
     reply = _run_worker(json.dumps(body("fig4_two_sites")))
-    assert reply == Failed(FailureKind.INTERNAL, "RuntimeError: the deadline of something else")
+    # Its words stay in the worker's log: the job says only that it was unexpected.
+    assert reply == Failed(
+        FailureKind.INTERNAL, "an unexpected error in the planner; it was logged"
+    )
 
 
 # Worker stand-ins for the runner (module level: the forkserver imports them by name).
@@ -126,7 +129,7 @@ def test_the_runner_stores_each_outcome_with_its_kind(tmp_path, worker, state, k
         assert row.plan == '{"id": "x"}' and row.commands == "null"
 
 
-def test_the_route_maps_the_stored_kind_to_the_status(tmp_path) -> None:
+def test_the_route_maps_the_stored_kind_to_the_status(tmp_path, workspace_cache) -> None:
     """GET of a failed plan answers the status of its kind; a cancelled one 410 (a loopback
     server on a database holding one failed job of each kind)."""
     db = tmp_path / "db.sqlite3"
@@ -137,7 +140,8 @@ def test_the_route_maps_the_stored_kind_to_the_status(tmp_path) -> None:
     store.create("cancelled", "{}")
     store.set_state("cancelled", "cancelled", detail="cancelled")
     store.close()
-    server = Server(db, tmp_path).start()
+    cache, params = workspace_cache
+    server = Server(db, cache, params.samples).start()
     try:
         for kind in FailureKind:
             r = httpx.get(f"{server.url}/v1/plans/{kind.value}")

@@ -125,7 +125,9 @@ def _polish(
     ps, fs = finger.batch_index(Qs)
     fs = np.where(np.all((ps >= lo2) & (ps < hi2), axis=1), fs, -np.inf)
     step = np.full(len(Qs), 0.05)  # [rad]
-    for _ in range(iterations):
+    # A finger of three joints or fewer has no self-motion: the tip fixes its joints, so
+    # only the two candidates above compete.
+    for _ in range(iterations if n > 3 else 0):
         _, Js = finger.batch(Qs)
         N = np.linalg.svd(Js)[2][:, 3:, :]  # (2K, n - 3, n) null-space basis
         g = np.stack([slope(Qs, N[:, k]) for k in range(N.shape[1])], axis=1)
