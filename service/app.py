@@ -2,23 +2,46 @@
 
 from __future__ import annotations
 
+import gc
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
-from fastapi import FastAPI
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
 from fastapi.routing import APIRoute
 
 from robot_models.registry import add_spec_dir, arm_entries, hand_entries, load_arm, load_hand
 from service import problems
-from service.jobs import JobRunner
+from service.jobs import JobRunner, QueueFullError
 from service.limits import BodyLimit
+from service.model_pool import ModelPool
 from service.routes import analyses, models, plans, system
 from service.settings import Settings, get_settings, uploads_folder
-from service.store import Store
+from service.store import Store, StoreUnavailableError
+
+MODEL_PROCESSES = 2  # figures and command packets drawn at once
 
 
 def _operation_id(route: APIRoute) -> str:
     return route.operation_id or route.name
+
+
+def _install_unavailable(app: FastAPI) -> None:
+    """503 problems: a full queue (with Retry-After) and a broken store."""
+
+    @app.exception_handler(QueueFullError)
+    async def _full(request: Request, exc: QueueFullError) -> JSONResponse:
+        r = problems.problem_response(
+            503, "Too many plans", str(exc), request, "/problems/queue-full"
+        )
+        r.headers["Retry-After"] = str(exc.retry_after_s)
+        return r
+
+    @app.exception_handler(StoreUnavailableError)
+    async def _store(request: Request, exc: StoreUnavailableError) -> JSONResponse:
+        return problems.problem_response(
+            503, "Plan store unavailable", str(exc), request, "/problems/store-unavailable"
+        )
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -41,10 +64,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.settings = settings
         app.state.store = store
         app.state.runner = JobRunner(store, settings)
+        await app.state.runner.start()
+        # What is loaded now lives as long as the server: a full garbage collection no longer
+        # walks it (about 150 000 objects, 0.1 s: a stall of every request).
+        gc.collect()
+        gc.freeze()
+        app.state.models = ModelPool(MODEL_PROCESSES, uploads)
+        if settings.warm_up:  # the bundled hands' workspace models, in the background
+            app.state.runner.workspaces.start_warm_up()
         try:
             yield
         finally:
             await app.state.runner.shutdown()
+            app.state.models.shutdown()
             store.close()
 
     app = FastAPI(
@@ -55,6 +87,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         generate_unique_id_function=_operation_id,
     )
     problems.install(app)
+    _install_unavailable(app)
     for r in (plans.router, analyses.router, models.router, system.router):
         app.include_router(r)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)

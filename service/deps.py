@@ -14,6 +14,7 @@ from fastapi.concurrency import run_in_threadpool
 from robot_models.registry import load_arm
 from schemas.plan import PlanRequest
 from service.jobs import JobRunner
+from service.model_pool import ModelPool
 from service.planning import check_fingers
 from service.problems import ProblemError
 from service.settings import Settings
@@ -74,6 +75,10 @@ def _runner(request: Request) -> JobRunner:
     return request.app.state.runner
 
 
+def _models(request: Request) -> ModelPool:
+    return request.app.state.models
+
+
 def _settings(request: Request) -> Settings:
     return request.app.state.settings
 
@@ -97,4 +102,5 @@ def require_key(request: Request, x_api_key: Annotated[str | None, Header()] = N
 WriteAccess = Depends(require_key)
 StoreDep = Annotated[Store, Depends(_store)]
 RunnerDep = Annotated[JobRunner, Depends(_runner)]
+ModelPoolDep = Annotated[ModelPool, Depends(_models)]
 SettingsDep = Annotated[Settings, Depends(_settings)]

@@ -1,21 +1,45 @@
 """Running plans off the event loop: at most ``workers`` plan processes at once (forked from
 a forkserver that preloads the planner), each killed when its deadline (plus a grace) has
-passed or when its job is cancelled. Outcomes go to the store."""
+passed or when its job is cancelled. Outcomes go to the store.
+
+A job first waits for its hand's workspace models (``service.workspaces``): a build is
+never charged to a plan's deadline, whose clock starts with the plan process. At most
+``workers + max_queued`` jobs are admitted at once; beyond that ``admit`` raises
+``QueueFullError`` with the seconds after which to retry.
+"""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
+import math
 import multiprocessing as mp
 import os
 import time
-from collections.abc import Callable
+from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from service.errors import FailureKind
 from service.settings import Settings, uploads_folder
-from service.store import Store
+from service.store import Store, StoreUnavailableError
 from service.worker import Failed, Planned, plan_worker
+from service.workspaces import BuildFailedError, Workspaces
+
+log = logging.getLogger(__name__)
+
+
+class QueueFullError(Exception):
+    """No room for another job now; retry after ``retry_after_s`` [s]."""
+
+    def __init__(self, admitted: int, retry_after_s: int) -> None:
+        super().__init__(f"{admitted} plans are queued or running; retry in {retry_after_s} s")
+        self.admitted, self.retry_after_s = admitted, retry_after_s
+
+
+def _nothing() -> None:
+    """The fork server's first child (module-level: it imports it by name)."""
 
 
 @dataclass
@@ -26,22 +50,80 @@ class JobRunner:
     _sem: asyncio.Semaphore = field(init=False)
     _procs: dict[str, mp.process.BaseProcess] = field(default_factory=dict)
     _tasks: dict[str, asyncio.Task[None]] = field(default_factory=dict)
+    _durations: deque[float] = field(default_factory=lambda: deque(maxlen=32))
 
     def __post_init__(self) -> None:
         self._sem = asyncio.Semaphore(self.settings.workers)
         self._ctx = mp.get_context("forkserver")
         self._ctx.set_forkserver_preload(["service.worker", "service.planning"])
+        self.workspaces = Workspaces(self.settings, self._ctx)
 
-    def running(self, job_id: str) -> bool:
+    async def start(self) -> None:
+        """Start the fork server and let it preload the planner (seconds), off the loop: a
+        first plan would otherwise wait for it on the loop, stalling every request."""
+
+        def first() -> None:
+            p = self._ctx.Process(target=_nothing)
+            p.start()
+            p.join()
+
+        await asyncio.to_thread(first)
+
+    def task(self, job_id: str) -> asyncio.Task[None] | None:
+        """The job's task while it is queued or running."""
         t = self._tasks.get(job_id)
-        return t is not None and not t.done()
+        return t if t is not None and not t.done() else None
 
-    def submit(self, job_id: str, request_json: str, deadline_s: float) -> asyncio.Task[None]:
-        task = asyncio.create_task(self._run(job_id, request_json, deadline_s))
+    def admit(self) -> None:
+        """Raise QueueFullError when ``workers + max_queued`` jobs are queued or running."""
+        s = self.settings
+        admitted = sum(not t.done() for t in self._tasks.values())
+        if admitted < s.workers + s.max_queued:
+            return
+        mean = sum(self._durations) / len(self._durations) if self._durations else 1.0
+        waves = (admitted - s.workers + 1) / s.workers
+        raise QueueFullError(admitted, min(600, max(1, math.ceil(mean * waves))))
+
+    def submit(
+        self,
+        job_id: str,
+        request_json: str,
+        deadline_s: float,
+        hand: str | None = None,
+        fingers: Sequence[str] = (),
+    ) -> asyncio.Task[None]:
+        task = asyncio.create_task(self._run(job_id, request_json, deadline_s, hand, fingers))
         self._tasks[job_id] = task
+        task.add_done_callback(lambda t: self._forget(job_id, t))
         return task
 
-    async def _run(self, job_id: str, request_json: str, deadline_s: float) -> None:
+    def _forget(self, job_id: str, task: asyncio.Task[None]) -> None:
+        if self._tasks.get(job_id) is task:
+            del self._tasks[job_id]
+        if not task.cancelled() and (exc := task.exception()) is not None:
+            log.error("job %s: %s: %s", job_id, type(exc).__name__, exc)
+
+    async def wait(self, task: asyncio.Task[None]) -> None:
+        """Until the job ends (a client that stops waiting does not cancel it); raises what
+        the job raised (a broken store), not its cancellation."""
+        await asyncio.wait({task})
+        if not task.cancelled() and (exc := task.exception()) is not None:
+            raise exc
+
+    async def _run(
+        self,
+        job_id: str,
+        request_json: str,
+        deadline_s: float,
+        hand: str | None,
+        fingers: Sequence[str],
+    ) -> None:
+        if hand is not None:
+            try:
+                await self.workspaces.ensure(hand, fingers)
+            except BuildFailedError as exc:
+                self.store.set_failed(job_id, exc.kind, exc.detail)
+                return
         async with self._sem:
             row = self.store.get(job_id)
             if row is None or row.state == "cancelled":
@@ -63,10 +145,11 @@ class JobRunner:
                 ),
                 daemon=True,
             )
-            proc.start()
+            proc.start()  # a round trip to the fork server (started with the runner)
             child.close()
             self._procs[job_id] = proc
-            limit = time.monotonic() + deadline_s + self.settings.deadline_grace_s
+            start = time.monotonic()
+            limit = start + deadline_s + self.settings.deadline_grace_s
             try:
                 while not parent.poll():
                     if not proc.is_alive() and not parent.poll():
@@ -86,6 +169,7 @@ class JobRunner:
                         return
                     await asyncio.sleep(0.01)
                 reply = parent.recv()
+                self._durations.append(time.monotonic() - start)
                 if isinstance(reply, Planned):
                     self.store.set_done(job_id, reply.plan, reply.commands)
                 elif isinstance(reply, Failed):
@@ -101,22 +185,26 @@ class JobRunner:
                 self.store.set_state(job_id, "cancelled", detail="cancelled")
                 raise
             finally:
-                parent.close()
-                proc.join(timeout=1)
                 self._procs.pop(job_id, None)
+                parent.close()
+                proc.kill()  # it answered (or must stop): no need to wait for its exit
+                await asyncio.to_thread(proc.join, 1)
 
     def cancel(self, job_id: str) -> bool:
         """Stop a queued or running job; True when there was one."""
-        task = self._tasks.get(job_id)
-        if task is None or task.done():
+        task = self.task(job_id)
+        if task is None:
             return False
         task.cancel()
         self.store.set_state(job_id, "cancelled", detail="cancelled")
         return True
 
     async def shutdown(self) -> None:
+        tasks = list(self._tasks.values())
         for job_id in list(self._tasks):
-            self.cancel(job_id)
-        for t in list(self._tasks.values()):
+            with contextlib.suppress(StoreUnavailableError):
+                self.cancel(job_id)
+        for t in tasks:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await t
+        await self.workspaces.shutdown()

@@ -127,7 +127,7 @@ def plan_grasp(
         fingers = finger_commands(problem.hand, result)
         if fingers is not None:
             hand_commands = hand_command_out(problem.hand.name, fingers)
-    return PlannedGrasp(plan_out(pid, req, result), hand_commands)
+    return PlannedGrasp(arm_reach(req, plan_out(pid, req, result)), hand_commands)
 
 
 def run_plan(
@@ -139,7 +139,30 @@ def run_plan(
     """A plan request in, the plan out (wire types). ``progress`` hears of workspace-model
     builds (the first plan of a hand builds them)."""
     result = conditioning_agent.plan(plan_problem(req, cache_dir, params, progress))
-    return plan_out(plan_id(req.model_dump_json()), req, result)
+    return arm_reach(req, plan_out(plan_id(req.model_dump_json()), req, result))
+
+
+ARM_FAILED_STATUSES = ("deadline", "infeasible", "unreachable")  # kept; the reach is noted
+
+
+def arm_reach(req: PlanRequest, plan: Plan) -> Plan:
+    """With an arm named, its reach is part of the plan's status: a hand pose (or its
+    approach pose) that the arm's IK cannot reach ends ``unreachable``, saying so. The
+    IK is the one the arm's command packet runs, on the same pose."""
+    if req.arm is None or plan.hand_pose is None:
+        return plan
+    ac = arm_command(
+        load_arm(req.arm), pose_out_to_matrix(plan.hand_pose), approach_distance=APPROACH_DISTANCE
+    )
+    if ac.reachable:
+        return plan
+    note = (
+        f"the arm {req.arm} cannot reach the hand pose or its approach "
+        f"(IK {ac.ik.status}, position error {ac.ik.position_error:.3g} m)"
+    )
+    status = plan.status if plan.status in ARM_FAILED_STATUSES else "unreachable"
+    message = "; ".join(m for m in (note, plan.message) if m)
+    return plan.model_copy(update={"status": status, "message": message})
 
 
 # --- analysis -------------------------------------------------------------------------------

@@ -43,6 +43,18 @@ class Settings(BaseSettings):
     workspace_samples: int = Field(
         default=2**18, ge=2**8, le=2**22, description="joint-space samples per finger"
     )
+    max_queued: int = Field(
+        default=32,
+        ge=0,
+        le=10_000,
+        description="plans waiting for a plan process beyond those running; more: 503",
+    )
+    warm_up: bool = Field(
+        default=True, description="build the bundled hands' workspace models at startup"
+    )
+    build_timeout_s: float = Field(
+        default=1800, gt=0, le=86_400, description="the longest one workspace build may run [s]"
+    )
 
 
 def uploads_folder(settings: Settings) -> Path:

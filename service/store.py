@@ -6,10 +6,18 @@ failed the kind of failure and its reason.
 A database file from before the ``commands`` and ``failure`` columns is migrated when it is
 opened: the columns are added, a failed job's kind is read from its stored reason, and a
 done plan's packets stay NULL (built from the plan when first asked for).
+
+Faults of the file itself are detected, never a crash: the connection holds the file in
+exclusive locking mode, so SQLite keeps its WAL index in the process's memory (no ``-shm``
+file is mapped, so none can be truncated under it: no SIGBUS); each write first checks that
+the database file (and the WAL once written) is still the file that was opened, by its
+device and inode, and is writable. A broken store raises ``StoreUnavailableError`` (503 at the
+routes), as does any SQLite error.
 """
 
 from __future__ import annotations
 
+import os
 import sqlite3
 import threading
 import time
@@ -55,16 +63,69 @@ class JobRow:
     failure: FailureKind | None
 
 
+class StoreUnavailableError(Exception):
+    """The plan store cannot be written (or read): its file was removed, replaced or made
+    read-only, or SQLite failed."""
+
+
+def _identity(path: Path) -> tuple[int, int] | None:
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_dev, st.st_ino
+
+
 class Store:
     def __init__(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        self._db = sqlite3.connect(str(path), check_same_thread=False, isolation_level=None)
+        self.path = path
+        self._wal = path.with_name(path.name + "-wal")
         self._lock = threading.Lock()
+        try:
+            self._db = sqlite3.connect(str(path), check_same_thread=False, isolation_level=None)
+            with self._lock:
+                # Exclusive before WAL: the WAL index lives in this process's heap (no -shm).
+                self._db.execute("PRAGMA locking_mode=EXCLUSIVE")
+                self._db.execute("PRAGMA journal_mode=WAL")
+                self._db.execute("PRAGMA synchronous=NORMAL")
+                self._db.execute(SCHEMA)
+                self._migrate()
+                self._db.execute("BEGIN IMMEDIATE")  # takes the exclusive lock now
+                self._db.execute("COMMIT")
+        except sqlite3.Error as exc:
+            raise StoreUnavailableError(f"the plan store {path} cannot be opened: {exc}") from None
+        self._files = {path: _identity(path)}
+        self._note_wal()
+
+    def _note_wal(self) -> None:
+        if self._wal not in self._files and (ident := _identity(self._wal)) is not None:
+            self._files[self._wal] = ident
+
+    def problem(self) -> str | None:
+        """Why the store cannot be written now (None: it can): a file removed, replaced
+        (another inode) or not writable."""
+        for f, ident in self._files.items():
+            now = _identity(f)
+            if now is None:
+                return f"the plan store's file {f.name} was removed"
+            if now != ident:
+                return f"the plan store's file {f.name} was replaced"
+            if not os.access(f, os.W_OK):
+                return f"the plan store's file {f.name} is not writable"
+        return None
+
+    def _write(self, sql: str, args: tuple[object, ...]) -> int:
         with self._lock:
-            self._db.execute("PRAGMA journal_mode=WAL")
-            self._db.execute("PRAGMA synchronous=NORMAL")
-            self._db.execute(SCHEMA)
-            self._migrate()
+            why = self.problem()
+            if why is not None:
+                raise StoreUnavailableError(why)
+            try:
+                n = self._db.execute(sql, args).rowcount
+            except sqlite3.Error as exc:
+                raise StoreUnavailableError(f"the plan store failed: {exc}") from None
+            self._note_wal()
+            return n
 
     def _migrate(self) -> None:
         have = {row[1] for row in self._db.execute("PRAGMA table_info(jobs)")}
@@ -79,20 +140,22 @@ class Store:
 
     def recover(self) -> int:
         """After a restart no worker runs: jobs left queued or running failed with it."""
-        with self._lock:
-            cur = self._db.execute(
-                "UPDATE jobs SET state='failed', detail='the server stopped during the job', "
-                "failure=?, updated=? WHERE state IN ('queued', 'running')",
-                (FailureKind.WORKER_DIED.value, time.time()),
-            )
-            return cur.rowcount
+        return self._write(
+            "UPDATE jobs SET state='failed', detail='the server stopped during the job', "
+            "failure=?, updated=? WHERE state IN ('queued', 'running')",
+            (FailureKind.WORKER_DIED.value, time.time()),
+        )
 
     def get(self, job_id: str) -> JobRow | None:
         with self._lock:
-            row = self._db.execute(
-                "SELECT id, state, request, plan, detail, commands, failure FROM jobs WHERE id=?",
-                (job_id,),
-            ).fetchone()
+            try:
+                row = self._db.execute(
+                    "SELECT id, state, request, plan, detail, commands, failure FROM jobs "
+                    "WHERE id=?",
+                    (job_id,),
+                ).fetchone()
+            except sqlite3.Error as exc:
+                raise StoreUnavailableError(f"the plan store failed: {exc}") from None
         if row is None:
             return None
         job_id, state, request, plan, detail, commands, failure = row
@@ -101,13 +164,12 @@ class Store:
 
     def create(self, job_id: str, request: str) -> None:
         now = time.time()
-        with self._lock:
-            self._db.execute(
-                "INSERT INTO jobs (id, state, request, created, updated) VALUES (?, 'queued', ?, "
-                "?, ?) ON CONFLICT(id) DO UPDATE SET state='queued', plan=NULL, detail=NULL, "
-                "commands=NULL, failure=NULL, updated=excluded.updated",
-                (job_id, request, now, now),
-            )
+        self._write(
+            "INSERT INTO jobs (id, state, request, created, updated) VALUES (?, 'queued', ?, "
+            "?, ?) ON CONFLICT(id) DO UPDATE SET state='queued', plan=NULL, detail=NULL, "
+            "commands=NULL, failure=NULL, updated=excluded.updated",
+            (job_id, request, now, now),
+        )
 
     def set_state(self, job_id: str, state: str, detail: str | None = None) -> None:
         """A job's new state (queued, running, cancelled) with its reason."""
@@ -122,10 +184,9 @@ class Store:
 
     def set_commands(self, job_id: str, commands: str) -> None:
         """Keep the packets built for a plan stored before packets were kept."""
-        with self._lock:
-            self._db.execute(
-                "UPDATE jobs SET commands=? WHERE id=? AND commands IS NULL", (commands, job_id)
-            )
+        self._write(
+            "UPDATE jobs SET commands=? WHERE id=? AND commands IS NULL", (commands, job_id)
+        )
 
     def _set(
         self,
@@ -136,20 +197,19 @@ class Store:
         detail: str | None,
         failure: FailureKind | None,
     ) -> None:
-        with self._lock:
-            self._db.execute(
-                "UPDATE jobs SET state=?, plan=COALESCE(?, plan), commands=COALESCE(?, commands), "
-                "detail=?, failure=?, updated=? WHERE id=?",
-                (
-                    state,
-                    plan,
-                    commands,
-                    detail,
-                    None if failure is None else failure.value,
-                    time.time(),
-                    job_id,
-                ),
-            )
+        self._write(
+            "UPDATE jobs SET state=?, plan=COALESCE(?, plan), commands=COALESCE(?, commands), "
+            "detail=?, failure=?, updated=? WHERE id=?",
+            (
+                state,
+                plan,
+                commands,
+                detail,
+                None if failure is None else failure.value,
+                time.time(),
+                job_id,
+            ),
+        )
 
     def close(self) -> None:
         with self._lock:

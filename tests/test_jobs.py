@@ -120,7 +120,9 @@ def test_the_runner_stores_each_outcome_with_its_kind(tmp_path, worker, state, k
     async def go() -> None:
         runner = JobRunner(store, settings, worker=worker)
         store.create("job", "{}")
-        await runner.submit("job", "{}", deadline_s=1.0)
+        # Only the sleeper must meet its deadline; the others may take a while to start on
+        # a loaded machine (the fork server imports this module for them).
+        await runner.submit("job", "{}", deadline_s=1.0 if worker is sleeps else 60.0)
 
     asyncio.run(go())
     row = store.get("job")

@@ -42,7 +42,7 @@ def test_every_operation_against_its_schema(api) -> None:
 
         @given(case=op.as_strategy())
         @settings(
-            max_examples=6,
+            max_examples=20,
             deadline=None,
             derandomize=True,
             database=None,

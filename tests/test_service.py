@@ -51,7 +51,8 @@ def fig5(server):
 
 
 def test_health_models_solvers(server) -> None:
-    assert httpx.get(server.url + "/healthz").json()["status"] == "ok"
+    # warming: the bundled hands' workspace models are still being built at startup
+    assert httpx.get(server.url + "/healthz").json()["status"] in ("ok", "warming")
     hands = {h["name"]: h for h in httpx.get(server.url + "/v1/models/hands").json()}
     assert [f["name"] for f in hands["utah_mit"]["fingers"]] == ["thumb", "index", "middle", "ring"]
     assert httpx.get(server.url + "/v1/models/hands/allegro").json()["palm_frame"] == "palm_link"

@@ -3,22 +3,38 @@ command packets, figure."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Annotated, Literal, cast
 
 from fastapi import APIRouter, Header, Query, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
 
+from robot_models.registry import load_arm
 from schemas.commands import Commands
 from schemas.plan import Plan, PlanRequest
-from schemas.service import Job
+from schemas.service import Job, Problem
 from service import planning
-from service.deps import RunnerDep, StoreDep, WriteAccess, check_plan_request, run_locked
+from service.deps import ModelPoolDep, RunnerDep, StoreDep, WriteAccess, check_plan_request
 from service.errors import FAILURE_STATUS, FailureKind
 from service.mappers.commands import hand_commands_of, stored_hand_commands
-from service.problems import PROBLEM_RESPONSES, ProblemError
+from service.problems import MEDIA, PROBLEM_RESPONSES, ProblemError
 from service.store import JobRow, Store
 
-router = APIRouter(prefix="/v1/plans", tags=["plans"], responses=PROBLEM_RESPONSES)
+UNAVAILABLE: dict[int | str, dict[str, object]] = {
+    503: {
+        "model": Problem,
+        "content": {MEDIA: {}},
+        "description": "the plan store is broken, or too many plans are queued (Retry-After)",
+        "headers": {"Retry-After": {"schema": {"type": "integer"}, "description": "[s]"}},
+    }
+}
+PLAN_FAILED: dict[int | str, dict[str, object]] = {
+    410: {"model": Problem, "content": {MEDIA: {}}, "description": "the plan was cancelled"},
+    504: {"model": Problem, "content": {MEDIA: {}}, "description": "past its deadline"},
+}
+router = APIRouter(
+    prefix="/v1/plans", tags=["plans"], responses={**PROBLEM_RESPONSES, **UNAVAILABLE}
+)
 
 
 def _location(plan_id: str) -> str:
@@ -69,6 +85,7 @@ def _failure(row: JobRow) -> ProblemError:
     responses={
         201: {"model": Plan, "description": "the plan (Location: its URL)"},
         202: {"model": Job, "description": "a job to poll (respond-async)"},
+        **PLAN_FAILED,
     },
 )
 async def create_plan(
@@ -77,22 +94,22 @@ async def create_plan(
     runner: RunnerDep,
     prefer: Annotated[str | None, Header()] = None,
 ) -> Response:
-    """Plan a grasp. Identical requests give the same plan id (plans are deterministic)."""
+    """Plan a grasp. Identical requests give the same plan id (plans are deterministic); a
+    request identical to one being planned waits for that plan (or, async, gets its job)."""
     check_plan_request(req)
     request_json = req.model_dump_json()
     pid = planning.plan_id(request_json)
     row = store.get(pid)
     if row is not None and row.state == "done" and row.plan is not None:
         return _created(pid, row.plan)
-    if row is None or not runner.running(pid):
+    task = runner.task(pid)
+    if task is None:
+        runner.admit()
         store.create(pid, request_json)
-        task = runner.submit(pid, request_json, req.options.deadline_s)
-    else:
-        task = None
-    asynchronous = prefer is not None and "respond-async" in prefer.lower()
-    if asynchronous or task is None:
+        task = runner.submit(pid, request_json, req.options.deadline_s, req.hand, req.fingers)
+    if prefer is not None and "respond-async" in prefer.lower():
         return _accepted(_row(store, pid))
-    await task
+    await runner.wait(task)
     row = _row(store, pid)
     if row.state != "done" or row.plan is None:
         raise _failure(row)
@@ -105,6 +122,7 @@ async def create_plan(
     responses={
         200: {"model": Plan, "description": "the plan"},
         202: {"model": Job, "description": "still queued or running"},
+        **PLAN_FAILED,
     },
 )
 async def get_plan(plan_id: str, store: StoreDep) -> Response:
@@ -136,19 +154,31 @@ def _stored(store: Store, plan_id: str) -> tuple[JobRow, str]:
     return row, row.plan
 
 
-def _packets(
-    store: Store, row: JobRow, plan_json: str, arm: str | None
-) -> tuple[Plan, planning.Packets]:
-    """The stored plan and its packets; the arm is the query's, else the request's, else
-    the PUMA 560 (an unknown arm: 422)."""
+@dataclass(frozen=True)
+class _PacketsOut:
+    commands: dict[str, object]  # the Commands JSON
+    val2: str | None  # the VAL II program; None: the plan has no arm motion
+    kept: str | None  # hand packets built now for a plan stored before they were kept
+
+
+def _packets(plan_json: str, commands_json: str | None, arm_name: str) -> _PacketsOut:
+    """In a model process: the stored plan's packets for the arm."""
+    from service.val2 import program
+
     plan = Plan.model_validate_json(plan_json)
-    arm_name = arm or PlanRequest.model_validate_json(row.request).arm or "puma560"
-    if row.commands is None:  # a plan stored before packets were kept beside it
+    kept = None
+    if commands_json is None:  # a plan stored before packets were kept beside it
         hand = planning.legacy_hand_commands(plan)
-        store.set_commands(row.id, stored_hand_commands(hand))
+        kept = stored_hand_commands(hand)
     else:
-        hand = hand_commands_of(row.commands)
-    return plan, planning.packets(plan, hand, arm_name)
+        hand = hand_commands_of(commands_json)
+    p = planning.packets(plan, hand, arm_name)
+    val2 = (
+        None
+        if p.arm is None or p.approach_flange is None
+        else program(plan.id, p.arm, p.approach_flange)
+    )
+    return _PacketsOut(p.commands.model_dump(mode="json"), val2, kept)
 
 
 @router.get(
@@ -165,19 +195,23 @@ def _packets(
 async def get_plan_commands(
     plan_id: str,
     store: StoreDep,
+    models: ModelPoolDep,
     format: Annotated[Literal["json", "val2"], Query()] = "json",
     arm: Annotated[str | None, Query(max_length=64)] = None,
 ) -> Response:
-    """Arm and hand command packets; the arm is the request's (PUMA 560 if it named none)."""
-    from service.val2 import program
-
+    """Arm and hand command packets; the arm is the query's, else the request's, else the
+    PUMA 560 (an unknown arm: 422)."""
     row, plan_json = _stored(store, plan_id)
-    plan, packets = await run_locked(_packets, store, row, plan_json, arm)
+    arm_name = arm or PlanRequest.model_validate_json(row.request).arm or "puma560"
+    load_arm(arm_name)  # checked here: the model process trusts it
+    out = await models.run(_packets, plan_json, row.commands, arm_name)
+    if out.kept is not None:
+        store.set_commands(row.id, out.kept)
     if format == "val2":
-        if packets.arm is None or packets.approach_flange is None:
+        if out.val2 is None:
             raise ProblemError(409, "No arm motion", "the plan has no hand pose")
-        return PlainTextResponse(program(plan.id, packets.arm, packets.approach_flange))
-    return JSONResponse(packets.commands.model_dump(mode="json"))
+        return PlainTextResponse(out.val2)
+    return JSONResponse(out.commands)
 
 
 def _figure(plan_json: str, request_json: str, plan_id: str) -> bytes:
@@ -193,7 +227,7 @@ def _figure(plan_json: str, request_json: str, plan_id: str) -> bytes:
     responses={200: {"content": {"image/png": {}}, "description": "the figure"}},
     response_class=Response,
 )
-async def get_plan_figure(plan_id: str, store: StoreDep) -> Response:
+async def get_plan_figure(plan_id: str, store: StoreDep, models: ModelPoolDep) -> Response:
     row, plan_json = _stored(store, plan_id)
-    png = await run_locked(_figure, plan_json, row.request, plan_id)
+    png = await models.run(_figure, plan_json, row.request, plan_id)
     return Response(png, media_type="image/png")

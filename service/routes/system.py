@@ -6,7 +6,10 @@ from importlib.metadata import version
 
 from fastapi import APIRouter
 
-from schemas.service import Health, SolverInfo
+from schemas.service import Health, Problem, SolverInfo
+from service.deps import RunnerDep, StoreDep
+from service.problems import MEDIA
+from service.store import StoreUnavailableError
 from solvers.programs.cvx import installed
 
 router = APIRouter(tags=["system"])
@@ -29,6 +32,21 @@ async def list_solvers() -> list[SolverInfo]:
     return out
 
 
-@router.get("/healthz", operation_id="health", response_model=Health)
-async def health() -> Health:
-    return Health(status="ok", version=version("grasp-society"))
+@router.get(
+    "/healthz",
+    operation_id="health",
+    response_model=Health,
+    responses={
+        503: {"model": Problem, "content": {MEDIA: {}}, "description": "the plan store is broken"}
+    },
+)
+async def health(store: StoreDep, runner: RunnerDep) -> Health:
+    """``ok``; ``warming`` while the bundled hands' workspace models are built (plans that
+    need them wait, and the build is not charged to their deadlines); 503 when the plan
+    store's file was removed, replaced or made read-only."""
+    why = store.problem()
+    if why is not None:
+        raise StoreUnavailableError(why)
+    return Health(
+        status="warming" if runner.workspaces.warming else "ok", version=version("grasp-society")
+    )

@@ -94,6 +94,7 @@ class ConditioningAgent:
         closure, then the lowest task error (the earliest on ties)."""
         t0 = time.perf_counter()
         p, model = self.problem, self.model
+        model.deadline = t0 + p.deadline_s
         if model.hand_sites is None:
             return self._plan_from(initial_state(p), t0)
         starts = self._starts()

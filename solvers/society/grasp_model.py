@@ -1,14 +1,15 @@
 """What the prerogatives share to evaluate a state: the task set and load, the plan settings,
 the way the sites are held (``holding``: free sites, or a hand's fingertips) and the task-error
 subproblem, built once per problem shape. It turns a GraspState into a ContactSystem and
-evaluates the task error (retrying a numerical fault with the fallback solver). It counts
-every solve and the time spent inside the solvers.
+evaluates the task error (retrying a numerical fault with the fallback solver, within what
+is left of the plan's deadline). It counts every solve and the time spent inside the solvers.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from robot_models.arrays import Array
 from robot_models.contact import PointContact
@@ -59,6 +60,9 @@ class GraspModel:
         self.settings = settings
         self.counter = SolveCounter()
         self.fallbacks = 0  # task-error solves retried with the fallback solver
+        # The time.perf_counter() instant of the plan's deadline (None: none); the fallback
+        # solve is limited to what is left of it, and not started once it has passed.
+        self.deadline: float | None = None
         self._task_error: dict[tuple[object, ...], TaskError] = {}
         self.hand_sites: HandSites | None = None
         self.holding: Holding
@@ -97,16 +101,25 @@ class GraspModel:
             )
         res = self._task_error[key].solve(system, self.tasks)
         self.counter.add(res.info)
-        if res.info.status in (SolveStatus.ERROR, SolveStatus.INACCURATE) and (
-            self.settings.fallback is not None
+        fallback = self.settings.fallback
+        left = None if self.deadline is None else self.deadline - time.perf_counter()
+        if (
+            res.info.status in (SolveStatus.ERROR, SolveStatus.INACCURATE)
+            and fallback is not None
+            and (left is None or left > 0)
         ):
             # A numerical fault: the same problem once more through the fallback solver.
             fkey = ("fallback", *key)
             if fkey not in self._task_error:
                 self._task_error[fkey] = TaskError(
-                    key, self.tasks.size, self.settings.fallback, model=self.settings.error_model
+                    key, self.tasks.size, fallback, model=self.settings.error_model
                 )
-            again = self._task_error[fkey].solve(system, self.tasks)
+            second = self._task_error[fkey]
+            if self.deadline is not None:  # this solve may take what is left of the deadline
+                left = max(self.deadline - time.perf_counter(), 1e-3)
+                limit = left if fallback.time_limit_s is None else min(left, fallback.time_limit_s)
+                second.options = replace(fallback, time_limit_s=limit)
+            again = second.solve(system, self.tasks)
             self.counter.add(again.info)
             self.fallbacks += 1
             if again.info.status.usable and (

@@ -1,0 +1,72 @@
+"""Model work a request waits for (a plan's figure, its command packets) in a small pool of
+processes. matplotlib and Pinocchio hold the GIL for long stretches: in a thread of the
+server's process they stalled its event loop (a /healthz waited 0.4 s behind a figure).
+Each process keeps its own loaded models, so no lock is shared; a pool whose process died
+is replaced.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import multiprocessing as mp
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any, TypeVar
+
+from service.problems import ProblemError
+
+R = TypeVar("R")
+
+
+def _start(uploads_dir: str) -> None:
+    from robot_models.registry import add_spec_dir
+
+    add_spec_dir(Path(uploads_dir))
+
+
+def _call(fn: Callable[..., R], args: tuple[Any, ...]) -> R:
+    """``fn(*args)`` in a pool process, with the registry rescanned (uploads since). An
+    error crosses back as a RuntimeError (some exceptions do not unpickle), which the
+    server answers as an internal error: routes check their inputs before this."""
+    from robot_models.registry import refresh
+
+    refresh()
+    try:
+        return fn(*args)
+    except Exception as exc:
+        raise RuntimeError(f"{type(exc).__name__}: {exc}") from None
+
+
+class ModelPool:
+    def __init__(self, processes: int, uploads_dir: Path) -> None:
+        self._processes, self._uploads = processes, str(uploads_dir)
+        self._pool = self._new()
+
+    def _new(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(
+            self._processes,
+            mp_context=mp.get_context("forkserver"),
+            initializer=_start,
+            initargs=(self._uploads,),
+        )
+
+    async def run(self, fn: Callable[..., R], *args: Any) -> R:
+        """``fn(*args)`` (module-level, picklable arguments) in a pool process; a 503
+        problem when the process died (the pool is replaced for the next request)."""
+        pool = self._pool
+        try:
+            # Submitted from a thread: a submit may start a process (a fork server round trip).
+            future = await asyncio.to_thread(pool.submit, _call, fn, args)
+            return await asyncio.wrap_future(future)
+        except BrokenProcessPool:
+            if self._pool is pool:
+                pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = self._new()
+            raise ProblemError(
+                503, "Model process died", "the process drawing or computing it died; retry"
+            ) from None
+
+    def shutdown(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
