@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 EXAMPLE_PLANS = (
@@ -17,12 +18,15 @@ EXAMPLE_PLANS = (
 
 
 class MissingExamplesError(FileNotFoundError):
-    """The examples/ folder is not installed (it ships with a source checkout only)."""
+    """The examples are neither in a source checkout nor installed with the package."""
 
 
 def examples_dir() -> Path:
-    """The examples/ folder of the source checkout."""
+    """The examples/ folder: the source checkout's, else the one installed with the package
+    (``<prefix>/share/grasp-society/examples``, from pyproject's data-files)."""
     here = Path(__file__).resolve().parent.parent / "examples"
-    if not here.is_dir():
-        raise MissingExamplesError("the examples/ folder is not here: run from a source checkout")
-    return here
+    installed = Path(sys.prefix) / "share" / "grasp-society" / "examples"
+    for folder in (here, installed):
+        if (folder / f"{EXAMPLE_PLANS[0]}.json").is_file():
+            return folder
+    raise MissingExamplesError(f"the examples are not installed (looked in {here}, {installed})")
