@@ -1,0 +1,178 @@
+"""The Actuation agent (after the Conditioning agent): carries a plan's hand command
+packets out in MuJoCo physics and reports whether the grasp holds.
+
+The hand is its own URDF (collision geometry) with its root on a mocap body at the planned
+hand pose; the object a free body with the request's mass (``DEFAULT_MASS`` when none) and
+friction. The sequence, the controller and the disturbance protocol are in
+``solvers.society.physics`` (docs/physics.md). Every outcome is a ``SimulationResult`` with
+a status; nothing raises out of ``simulate`` but a bad argument of the caller.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from robot_models.arrays import Array
+from robot_models.hand import Finger, Hand
+from robot_models.spec import resolve_urdf_path
+from robot_models.surfaces.base import Surface
+from solvers.society.commands import FingerCommand, stiffness
+from solvers.society.physics.control import FingerPlan
+from solvers.society.physics.objects import SceneError
+from solvers.society.physics.protocol import run
+from solvers.society.physics.scene import fingertip_scene, hand_scene
+from solvers.society.physics.types import DEFAULT_MASS, SimulationOptions, SimulationResult
+
+GRAVITY = (0.0, 0.0, -9.81)  # [m/s^2] world frame, when the request gives none
+
+
+def _ik(finger: Finger, target: Array, q0: Array, iterations: int = 60) -> Array:
+    """Joints whose fingertip centre is nearest ``target`` (palm frame): damped least
+    squares from q0, inside the joint limits."""
+    q = q0.copy()
+    for _ in range(iterations):
+        e = target - finger.fingertip(q)
+        if np.linalg.norm(e) < 1e-5:
+            break
+        J = finger.jacobian(q)
+        dq = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(3), e)
+        q = finger.clip(q + dq)
+    return q
+
+
+def finger_plan(hand: Hand, command: FingerCommand, clearance: float) -> FingerPlan:
+    """The protocol's view of one packet: its contact, stiffness and x_cmd, the offset from
+    the planned fingertip centre to the contact, and a pre-grasp ``clearance`` out of the
+    object along the contact normal (its joints by IK)."""
+    f = hand.finger(command.name)
+    q = np.array([command.joints[j] for j in f.joint_names], dtype=float)
+    centre = f.fingertip(q)
+    contact = np.asarray(command.contact, float)
+    offset = contact - centre
+    n = -offset / np.linalg.norm(offset) if np.linalg.norm(offset) > 1e-6 else -contact
+    n = n / np.linalg.norm(n)
+    preshape = contact + clearance * n
+    q_pre = _ik(f, preshape - offset, q)
+    force = None if command.force is None else np.asarray(command.force, float)
+    return FingerPlan(
+        command.name,
+        contact,
+        offset,
+        np.asarray(command.stiffness, float),
+        np.asarray(command.x_cmd, float),
+        f.fingertip(q_pre) + offset,
+        q_pre,
+        q,
+        force,
+    )
+
+
+def _mesh_dir(hand: Hand) -> Path | None:
+    try:
+        urdf = resolve_urdf_path(hand.spec)
+    except Exception:  # an uploaded hand: no folder beside it
+        return None
+    for d in (urdf.parent.parent / "meshes", urdf.parent / "meshes", urdf.parent):
+        if d.is_dir():
+            return d
+    return None
+
+
+def simulate(
+    hand: Hand,
+    surface: Surface,
+    T_world_palm: ArrayLike,
+    commands: Sequence[FingerCommand],
+    friction: float,
+    mass: float | None = None,
+    gravity: ArrayLike | None = None,
+    joints: Mapping[str, ArrayLike] | None = None,
+    options: SimulationOptions | None = None,
+) -> SimulationResult:
+    """Execute the hand packets ``commands`` (palm frame) with the palm at ``T_world_palm``
+    on the object ``surface``; ``joints`` (the plan's, finger -> q) are kept by the fingers
+    without a site (nominal joints when not given)."""
+    o = options or SimulationOptions()
+    m = DEFAULT_MASS if mass is None or mass <= 0 else float(mass)
+    g = np.asarray(GRAVITY if gravity is None else gravity, float)
+    t0 = time.perf_counter()
+    base = dict(mass=m, friction=float(friction), timestep=o.timestep)
+    if not commands:
+        return SimulationResult("error", "no finger packets to execute", **base)  # type: ignore[arg-type]
+    try:
+        plans = [finger_plan(hand, c, o.preshape_clearance) for c in commands]
+        tips = {f: (hand.finger(f).spec.tip_frame, "") for f in hand.finger_names}
+        fj = {f: hand.finger(f).joint_names for f in hand.finger_names}
+        scene = hand_scene(
+            hand.urdf_xml,
+            hand.spec.palm_frame,
+            tips,
+            fj,
+            surface,
+            m,
+            friction,
+            g,
+            o,
+            _mesh_dir(hand),
+        )
+    except (SceneError, ValueError) as exc:
+        return SimulationResult(
+            "error",
+            str(exc),
+            wall_time=time.perf_counter() - t0,
+            **base,  # type: ignore[arg-type]
+        )
+    used = {c.name for c in commands}
+    given = joints or {}
+    holds = {
+        f: np.asarray(given[f], float) if f in given else hand.finger(f).nominal.copy()
+        for f in hand.finger_names
+        if f not in used
+    }
+    return run(scene, plans, np.asarray(T_world_palm, float), o, holds)
+
+
+def simulate_fingertips(
+    surface: Surface,
+    contacts: ArrayLike,
+    normals: ArrayLike,
+    forces: ArrayLike | None,
+    friction: float,
+    mass: float | None = None,
+    gravity: ArrayLike | None = None,
+    radius: float = 0.01,
+    k_normal: float = 400.0,
+    k_tangent: float = 100.0,
+    options: SimulationOptions | None = None,
+) -> SimulationResult:
+    """A grasp by free fingertip spheres (``radius`` [m], three slide joints each, world
+    axes) at world ``contacts`` with outward unit ``normals``, each commanded its force
+    (world [N], pressing into the object; None: stiffness only) through the packet's
+    stiffness K = k_n n n' + k_t (I - n n'): the known-answer cases, and plans without a
+    hand."""
+    o = options or SimulationOptions()
+    m = DEFAULT_MASS if mass is None or mass <= 0 else float(mass)
+    g = np.asarray(GRAVITY if gravity is None else gravity, float)
+    P = np.atleast_2d(np.asarray(contacts, float))
+    N = np.atleast_2d(np.asarray(normals, float))
+    N = N / np.linalg.norm(N, axis=1, keepdims=True)
+    F = None if forces is None else np.atleast_2d(np.asarray(forces, float))
+    plans, centres = [], {}
+    for i, (c, n) in enumerate(zip(P, N, strict=True)):
+        K = stiffness(n, k_normal, k_tangent)
+        f = None if F is None else F[i]
+        pre = c + o.preshape_clearance * n
+        name = f"tip{i}"
+        centres[name] = pre + radius * n
+        x_cmd = c if f is None else c + np.linalg.solve(K, f)
+        plans.append(FingerPlan(name, c, -radius * n, K, x_cmd, pre, np.zeros(3), np.zeros(3), f))
+    try:
+        scene = fingertip_scene(centres, radius, surface, m, friction, g, o)
+    except (SceneError, ValueError) as exc:
+        return SimulationResult("error", str(exc), mass=m, friction=float(friction))
+    return run(scene, plans, np.eye(4), o)

@@ -1,0 +1,86 @@
+"""The object as a MuJoCo free body: one geom per analytic shape, at the surface's pose, with
+the request's mass (inertia of the solid shape, uniform density) and friction.
+
+Shapes: sphere, ellipsoid and cylinder are MuJoCo primitives (the cylinder's caps are flat,
+as the planner's); the rounded box is the convex hull of eight corner spheres (a mesh, exact
+up to the sampling of the corners), which MuJoCo collides as the convex set it is.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere
+from robot_models.surfaces.base import Surface
+from solvers.errors import SolversError
+
+OBJECT_BODY = "object"
+OBJECT_GEOM = "object_geom"
+# Contact parameters of every hand-object contact (the object's geom has priority, so its
+# values are used): pyramidal cones are not used (elliptic, see the model options);
+# condim 3 (the planner's point contact with friction, no torsional friction);
+# solref (time constant 5 ms, critically damped), solimp MuJoCo's defaults.
+CONDIM = 3
+SOLREF = (0.005, 1.0)
+SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+TORSIONAL, ROLLING = 0.005, 0.0001  # unused by condim 3; kept for a condim 4/6 variant
+
+
+class SceneError(SolversError):
+    """The scene cannot be built (an unknown shape, a hand without collision geometry)."""
+
+
+def quaternion_wxyz(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).reshape(9))
+    return q
+
+
+def _rounded_box_vertices(e: np.ndarray, rho: float, n: int = 6) -> np.ndarray:
+    """Points on the eight corner spheres (their hull is the rounded box, to sampling)."""
+    inner = e - rho
+    t = np.linspace(0.0, np.pi / 2, n)
+    pts = []
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            for sz in (-1, 1):
+                s = np.array([sx, sy, sz], float)
+                for a in t:
+                    for b in t:
+                        d = np.array([np.cos(a) * np.cos(b), np.sin(a) * np.cos(b), np.sin(b)])
+                        pts.append(s * (inner + rho * d))
+    return np.unique(np.round(np.array(pts), 12), axis=0)
+
+
+def add_object(spec: mujoco.MjSpec, surface: Surface, mass: float, friction: float) -> None:
+    """The object body (free joint) with its geom, at ``surface.pose``."""
+    if not (mass > 0 and np.isfinite(mass)):
+        raise SceneError(f"the object's mass must be > 0, not {mass}")
+    T = np.asarray(surface.pose, float)
+    body = spec.worldbody.add_body(name=OBJECT_BODY, pos=T[:3, 3], quat=quaternion_wxyz(T[:3, :3]))
+    body.add_freejoint(name="object_free")
+    geom = body.add_geom(name=OBJECT_GEOM)
+    if isinstance(surface, Sphere):
+        geom.type = mujoco.mjtGeom.mjGEOM_SPHERE
+        geom.size = [surface.radius, 0, 0]
+    elif isinstance(surface, Ellipsoid):
+        geom.type = mujoco.mjtGeom.mjGEOM_ELLIPSOID
+        geom.size = list(surface.semi_axes)
+    elif isinstance(surface, Cylinder):
+        geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+        geom.size = [surface.radius, surface.height / 2, 0]
+    elif isinstance(surface, RoundedBox):
+        verts = _rounded_box_vertices(surface.half_extents, float(surface.edge_radius))
+        spec.add_mesh(name="object_mesh", uservert=verts.reshape(-1).tolist())
+        geom.type = mujoco.mjtGeom.mjGEOM_MESH
+        geom.meshname = "object_mesh"
+    else:
+        raise SceneError(f"no MuJoCo geometry for a {type(surface).__name__}")
+    geom.mass = float(mass)
+    geom.friction = [float(friction), TORSIONAL, ROLLING]
+    geom.condim = CONDIM
+    geom.priority = 1
+    geom.solref = list(SOLREF)
+    geom.solimp = list(SOLIMP)
+    geom.rgba = [0.8, 0.6, 0.2, 1.0]

@@ -1,0 +1,150 @@
+"""The Actuation agent in MuJoCo: known answers first (free fingertips whose outcome follows
+from the friction cone alone), then the hand's own URDF, determinism and bad input."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from robot_models.hand import Hand
+from robot_models.surfaces import Sphere
+from solvers.society.actuation_agent import simulate, simulate_fingertips
+from solvers.society.commands import finger_command
+from solvers.society.physics.types import SimulationOptions, SimulationResult
+
+R = 0.04  # [m] sphere radius
+CENTRE = np.array([0.0, 0.0, 0.3])
+G = 9.81
+
+
+def _sphere() -> Sphere:
+    T = np.eye(4)
+    T[:3, 3] = CENTRE
+    return Sphere(R, pose=T)
+
+
+def _grasp(
+    normals: np.ndarray, mu: float, force: float, mass: float = 0.1, **kw: object
+) -> SimulationResult:
+    """Fingertips at CENTRE + R n, each pressing ``force`` [N] along -n."""
+    n = np.asarray(normals, float)
+    return simulate_fingertips(
+        _sphere(),
+        CENTRE + R * n,
+        n,
+        -force * n,
+        mu,
+        mass=mass,
+        **kw,  # type: ignore[arg-type]
+    )
+
+
+def _ring(k: int) -> np.ndarray:
+    a = 2 * np.pi * np.arange(k) / k
+    return np.stack([np.cos(a), np.sin(a), np.zeros(k)], axis=1)
+
+
+@pytest.fixture(scope="module")
+def three_fingers() -> SimulationResult:
+    return _grasp(_ring(3), mu=0.8, force=3.0)
+
+
+def test_three_fingertips_at_120_deg_hold_in_all_six_directions(
+    three_fingers: SimulationResult,
+) -> None:
+    """3 x 0.8 x 3 N = 7.2 N of friction against 0.98 N weight + 1 N push: held."""
+    r = three_fingers
+    assert r.status == "held", r.message
+    assert [d.direction for d in r.directions] == ["+x", "-x", "+y", "-y", "+z", "-z"]
+    assert all(d.held and d.held_dexgraspbench for d in r.directions)
+    assert r.settle_displacement < 0.02
+    assert set(r.touched) == {"tip0", "tip1", "tip2"}
+    # the squeeze is the commanded one: each contact carries about 3 N
+    assert 2.0 < r.max_contact_force < 6.0
+    assert r.max_penetration < 0.002
+    assert r.commanded_force
+
+
+def test_two_antipodal_fingertips_with_low_friction_slip_along_their_tangent_plane() -> None:
+    """Tips above and below (normals +-z), mu 0.1, 3 N: at most 2 x 0.1 x 3 = 0.6 N of
+    friction against a 1 N push along x or y: it slips; along z the normals hold it."""
+    r = _grasp(np.array([[0, 0, 1.0], [0, 0, -1.0]]), mu=0.1, force=3.0)
+    held = {d.direction: d.held for d in r.directions}
+    assert r.status == "slipped", r.message
+    assert not any(held[k] for k in ("+x", "-x", "+y", "-y")), held
+    assert held["+z"] and held["-z"], held
+    slip = {d.direction: d.displacement for d in r.directions}
+    # 0.4 N net over 0.1 kg for 1 s would carry it 2 m: it left the fingers
+    assert min(slip[k] for k in ("+x", "-x", "+y", "-y")) > 0.1
+
+
+def test_zero_commanded_force_drops_the_object_under_gravity() -> None:
+    """Stiffness about the contact itself presses with nothing: the object falls freely,
+    g t^2 / 2 in the settling time."""
+    opts = SimulationOptions()
+    r = _grasp(_ring(3), mu=0.8, force=0.0, options=opts)
+    assert r.status == "dropped", r.message
+    assert not any(d.held or d.held_dexgraspbench for d in r.directions)
+    fall = 0.5 * G * opts.settle_time**2
+    assert r.settle_displacement == pytest.approx(fall, rel=0.05)
+
+
+def test_the_same_grasp_gives_the_same_result(three_fingers: SimulationResult) -> None:
+    """Fixed timestep, no randomness: bit-identical results."""
+    again = _grasp(_ring(3), mu=0.8, force=3.0)
+    assert again.directions == three_fingers.directions
+    assert again.settle_displacement == three_fingers.settle_displacement
+    assert np.array_equal(again.final_object_pose, three_fingers.final_object_pose)
+
+
+def test_a_strict_rotation_threshold_is_applied_and_any_rotation_is_selectable() -> None:
+    """One run measures displacement and rotation; the thresholds only judge them."""
+    strict = SimulationOptions(max_rotation=1e-9, push_time=0.2, settle_time=0.2)
+    r = _grasp(_ring(3), mu=0.8, force=3.0, options=strict)
+    rotated = [d for d in r.directions if d.rotation > 1e-9]
+    assert rotated and not any(d.held for d in rotated)
+    lenient = SimulationOptions(max_rotation=None, push_time=0.2, settle_time=0.2)
+    r2 = _grasp(_ring(3), mu=0.8, force=3.0, options=lenient)
+    assert r2.status == "held"
+    assert [d.rotation for d in r2.directions] == [d.rotation for d in r.directions]
+
+
+def test_a_simulation_stops_at_its_wall_time_limit() -> None:
+    r = _grasp(_ring(3), mu=0.8, force=3.0, options=SimulationOptions(wall_time_limit=0.05))
+    assert r.status == "time_limit"
+    assert r.wall_time < 5.0
+
+
+def test_an_unstable_simulation_is_a_status() -> None:
+    """A stiffness far beyond what the time step can integrate diverges: reported."""
+    n = _ring(3)
+    r = simulate_fingertips(
+        _sphere(),
+        CENTRE + R * n,
+        n,
+        -3 * n,
+        0.8,
+        k_normal=1e9,
+        k_tangent=1e9,
+        options=SimulationOptions(timestep=0.01),
+    )
+    assert r.status == "unstable", r.message
+
+
+def test_a_hand_without_collision_geometry_is_an_error_result(utah: Hand) -> None:
+    xml = re.sub(r"<collision>.*?</collision>", "", utah.urdf_xml, flags=re.S)
+    bare = Hand(xml, utah.spec)
+    f = bare.finger("index")
+    q = f.nominal
+    tip = f.fingertip(q)
+    n = np.array([1.0, 0, 0])
+    cmd = finger_command(bare, "index", q, np.eye(4), tip - 0.0095 * n, -n, n)
+    T = np.eye(4)
+    T[:3, 3] = tip - 0.0095 * n - 0.03 * n
+    r = simulate(bare, Sphere(0.02, pose=T), np.eye(4), [cmd], 0.5)
+    assert r.status == "error"
+    assert "collision" in r.message
+    assert math.isnan(r.settle_displacement)
