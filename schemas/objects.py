@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from schemas.common import Length, NonNegative, Pose, WireModel
+from schemas.common import Length, Name, NonNegative, Pose, WireModel
 
 # Object sizes [m] lie in [MIN_LENGTH, MAX_LENGTH] (schemas.common).
 Lengths3 = Annotated[list[Length], Field(min_length=3, max_length=3)]
@@ -60,6 +60,34 @@ class BoxObject(ObjectBase):
         return self
 
 
+MAX_MESH_PATH = 4096  # characters of a mesh file's path (command line only)
+
+
+class MeshObject(ObjectBase):
+    """A triangle mesh (docs/meshes.md): a stored one by ``name`` (POST /v1/models/objects),
+    or, on the command line only, a file by ``path`` (STL, OBJ, PLY, GLB; relative to the
+    request file). ``scale`` multiplies it to metres (a stored mesh's own scale first);
+    its frame's origin is its centre of mass. ``mass`` [kg] or ``density`` [kg/m^3] (times
+    its volume) override the stored ones; ``repair: "convex_hull"`` plans on its convex
+    hull (for an open mesh that cannot be closed)."""
+
+    type: Literal["mesh"] = "mesh"
+    name: Name | None = None
+    path: Annotated[str, Field(min_length=1, max_length=MAX_MESH_PATH)] | None = None
+    scale: Annotated[float, Field(gt=0, le=1e3, allow_inf_nan=False)] = 1.0
+    density: Annotated[float, Field(gt=0, le=1e5, allow_inf_nan=False)] | None = None
+    repair: Literal["close", "convex_hull"] = "close"
+
+    @model_validator(mode="after")
+    def _one_source(self) -> MeshObject:
+        if (self.name is None) == (self.path is None):
+            raise ValueError("a mesh object names a stored mesh (name) or a file (path), one")
+        if self.mass is not None and self.density is not None:
+            raise ValueError("give a mesh object's mass or its density, not both")
+        return self
+
+
 ObjectModel = Annotated[
-    CylinderObject | SphereObject | EllipsoidObject | BoxObject, Field(discriminator="type")
+    CylinderObject | SphereObject | EllipsoidObject | BoxObject | MeshObject,
+    Field(discriminator="type"),
 ]

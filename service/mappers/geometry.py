@@ -7,10 +7,19 @@ import math
 import numpy as np
 
 from robot_models.arrays import Array
+from robot_models.mesh_loading import MeshError
+from robot_models.object_registry import StoredObject, load_object
 from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
 from robot_models.transforms import matrix_to_quaternion, pose_matrix
 from schemas.common import Pose, PoseOut
-from schemas.objects import BoxObject, CylinderObject, EllipsoidObject, ObjectModel, SphereObject
+from schemas.objects import (
+    BoxObject,
+    CylinderObject,
+    EllipsoidObject,
+    MeshObject,
+    ObjectModel,
+    SphereObject,
+)
 
 
 def finite_or_none(x: float) -> float | None:
@@ -53,4 +62,26 @@ def surface_of(obj: ObjectModel) -> Surface:
         return Ellipsoid(obj.semi_axes, pose=T)
     if isinstance(obj, BoxObject):
         return RoundedBox(obj.half_extents, obj.edge_radius, pose=T)
+    if isinstance(obj, MeshObject):
+        return stored_mesh(obj).surface(T)
     raise TypeError(f"unknown object model {type(obj).__name__}")
+
+
+def stored_mesh(obj: MeshObject) -> StoredObject:
+    """The stored mesh a mesh object names (a file path is resolved by the command line
+    before this: over HTTP a path is refused, never read)."""
+    if obj.name is None:
+        raise MeshError(
+            "a mesh path is read only by the command line: upload the mesh "
+            "(POST /v1/models/objects) and give its name"
+        )
+    return load_object(obj.name, obj.scale, hull=obj.repair == "convex_hull")
+
+
+def object_mass(obj: ObjectModel) -> float | None:
+    """[kg] the object's mass: the request's, else (a mesh) its density times the mesh's
+    volume, else the stored mesh's mass or density; None: weightless."""
+    if obj.mass is not None or not isinstance(obj, MeshObject):
+        return obj.mass
+    stored = stored_mesh(obj)
+    return obj.density * stored.mesh.volume if obj.density is not None else stored.mass

@@ -14,7 +14,7 @@ from schemas import analysis as wire
 from schemas import plan as wire_plan
 from schemas.plan import PlanRequest
 from service.mappers.analysis import contact_out, finger_out, forces_out, grip_of, metrics_out
-from service.mappers.geometry import finite_or_none, matrix_to_pose, pose_to_matrix
+from service.mappers.geometry import finite_or_none, matrix_to_pose, object_mass, pose_to_matrix
 from solvers.programs.status import SolverOptions
 from solvers.society.grasp_model import PlanSettings
 from solvers.society.plan import GraspPlan, PlanProblem
@@ -56,7 +56,7 @@ def plan_problem_of(
         stability=np.array(req.task.stability),
         anticipated=np.array(req.task.anticipated),
         task_frame=req.task.frame,
-        mass=req.object.mass,
+        mass=object_mass(req.object),
         gravity=None if req.gravity is None else np.array(req.gravity, dtype=float),
         hand=hand,
         workspaces=workspaces,

@@ -4,7 +4,10 @@
 Geometry is grouped by finger (bodies on the finger's chain) and ``palm`` (the rest). The
 distal body of a finger that holds a contact (the links on its last joint: the fingertip
 sphere and the distal phalanx) is where it is meant to touch, so it is left out of that
-finger's clearance. A rounded box is checked as its enclosing box (conservative).
+finger's clearance. A rounded box is checked as its enclosing box (conservative). A mesh
+is its BVH (OBBRSS): a geometry that overlaps its triangles has a negative distance (the
+depth against the triangle), and one wholly inside it (no triangle touched) its distance
+to the surface negated.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import pinocchio as pin
 from robot_models.hand import Hand
 from robot_models.spec import ERD_PREFIX, example_robot_data_dir
 from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
+from robot_models.surfaces.mesh import MeshSurface
 from robot_models.transforms import inverse
 from solvers.errors import SubproblemError
 from solvers.society.state import GraspState
@@ -30,6 +34,8 @@ def object_shape(surface: Surface) -> coal.CollisionGeometry:
         return coal.Ellipsoid(*surface.semi_axes)
     if isinstance(surface, RoundedBox):
         return coal.Box(*(2 * surface.half_extents))
+    if isinstance(surface, MeshSurface):
+        return surface.collision_geometry
     raise SubproblemError(f"no collision shape for a {surface.kind}")
 
 
@@ -85,6 +91,8 @@ class HandClearance:
                 self._req,
                 self._res,
             )
+            if d > 0 and isinstance(state.surface, MeshSurface):
+                d = _mesh_sign(state.surface, self._res, d)
             g = self.groups[k]
             out[g] = min(out.get(g, np.inf), float(d))
         return out
@@ -92,6 +100,18 @@ class HandClearance:
     def minimum(self, state: GraspState) -> float:
         c = self.clearances(state)
         return min(c.values()) if c else np.inf
+
+
+def _mesh_sign(surface: MeshSurface, res: coal.DistanceResult, d: float) -> float:
+    """d, or -d when the hand's nearest point lies inside the mesh (object frame)."""
+    q = surface.to_object(res.getNearestPoint1())
+    p = surface.to_object(res.getNearestPoint2())
+    # coal names the mesh's triangle in b1 when the hand's geometry is a primitive (b2 is
+    # then -1), in b2 when both are meshes.
+    face = int(res.b2) if res.b2 >= 0 else int(res.b1)
+    if 0 <= face < len(surface.faces):
+        return d if surface.outside_near(q, p, face) else -d
+    return d if not surface.inside(q) else -d
 
 
 _CLEARANCE: dict[str, HandClearance] = {}
