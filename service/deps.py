@@ -13,6 +13,7 @@ from fastapi.concurrency import run_in_threadpool
 
 from robot_models.registry import load_arm
 from schemas.plan import PlanRequest
+from service.grasping import check_end_effector
 from service.jobs import JobRunner
 from service.model_pool import ModelPool
 from service.planning import check_fingers
@@ -62,6 +63,7 @@ def check_plan_request(req: PlanRequest) -> None:
     check_fingers(req)
     if req.arm is not None:
         load_arm(req.arm)
+    check_end_effector(req)
 
 
 # --- injected objects -----------------------------------------------------------------------

@@ -124,7 +124,9 @@ def test_a_plan_that_cannot_hold_commands_no_force(server, fig5) -> None:
 
 
 def test_val2_program(server, fig5) -> None:
-    r = httpx.get(server.url + fig5.headers["location"] + "/commands", params={"format": "val2"})
+    """The example names no arm: the query asks for one (without it, no program: 409)."""
+    params = {"format": "val2", "arm": "puma560"}
+    r = httpx.get(server.url + fig5.headers["location"] + "/commands", params=params)
     assert r.status_code == 200 and r.headers["content-type"].startswith("text/plain")
     text = r.text
     assert text.startswith(".PROGRAM") and "SET grasp = TRANS(" in text and "MOVES grasp" in text

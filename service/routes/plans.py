@@ -11,6 +11,7 @@ from fastapi.responses import JSONResponse, PlainTextResponse
 
 from robot_models.registry import load_arm
 from schemas.commands import Commands
+from schemas.frames import Frames
 from schemas.plan import Plan, PlanRequest
 from schemas.service import Job, Problem
 from service import planning
@@ -161,7 +162,9 @@ class _PacketsOut:
     kept: str | None  # hand packets built now for a plan stored before they were kept
 
 
-def _packets(plan_json: str, commands_json: str | None, arm_name: str) -> _PacketsOut:
+def _packets(
+    plan_json: str, commands_json: str | None, arm_name: str | None, frames: Frames | None = None
+) -> _PacketsOut:
     """In a model process: the stored plan's packets for the arm."""
     from service.val2 import program
 
@@ -172,7 +175,7 @@ def _packets(plan_json: str, commands_json: str | None, arm_name: str) -> _Packe
         kept = stored_hand_commands(hand)
     else:
         hand = hand_commands_of(commands_json)
-    p = planning.packets(plan, hand, arm_name)
+    p = planning.packets(plan, hand, arm_name, frames)
     val2 = (
         None
         if p.arm is None or p.approach_flange is None
@@ -199,15 +202,22 @@ async def get_plan_commands(
     format: Annotated[Literal["json", "val2"], Query()] = "json",
     arm: Annotated[str | None, Query(max_length=64)] = None,
 ) -> Response:
-    """Arm and hand command packets; the arm is the query's, else the request's, else the
-    PUMA 560 (an unknown arm: 422)."""
+    """Arm and hand command packets; the arm is the query's, else the request's (an unknown
+    arm: 422); with neither, no arm packet (``arm`` is null) and no VAL II program (409).
+    The arm's packet uses the request's frames (base pose, hand mount, approach)."""
     row, plan_json = _stored(store, plan_id)
-    arm_name = arm or PlanRequest.model_validate_json(row.request).arm or "puma560"
-    load_arm(arm_name)  # checked here: the model process trusts it
-    out = await models.run(_packets, plan_json, row.commands, arm_name)
+    req = PlanRequest.model_validate_json(row.request)
+    arm_name = arm or req.arm
+    if arm_name is not None:
+        load_arm(arm_name)  # checked here: the model process trusts it
+    out = await models.run(_packets, plan_json, row.commands, arm_name, req.frames)
     if out.kept is not None:
         store.set_commands(row.id, out.kept)
     if format == "val2":
+        if arm_name is None:
+            raise ProblemError(
+                409, "No arm", "the plan's request names no arm: ask for one with ?arm=NAME"
+            )
         if out.val2 is None:
             raise ProblemError(409, "No arm motion", "the plan has no hand pose")
         return PlainTextResponse(out.val2)

@@ -17,7 +17,7 @@ soft tangent directions let the fingertip settle on the surface during the guard
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -37,10 +37,34 @@ DEFAULT_MOUNT = np.array(
 
 
 @dataclass(frozen=True)
+class Mounting:
+    """The arm's base in the world T_world_base, the hand on the flange T_flange_palm, and
+    the approach: a unit direction (palm frame, the palm's motion toward the object) and a
+    distance [m]."""
+
+    T_world_base: Array = field(default_factory=lambda: np.eye(4))
+    T_flange_palm: Array = field(default_factory=lambda: DEFAULT_MOUNT.copy())
+    approach_direction: Array = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
+    approach_distance: float = 0.05
+
+
+def mounted_arm_command(arm: Arm, T_world_palm: ArrayLike, mounting: Mounting) -> ArmCommand:
+    """``arm_command`` with the mounting's frames and approach."""
+    return arm_command(
+        arm,
+        T_world_palm,
+        mounting.T_world_base,
+        mounting.T_flange_palm,
+        mounting.approach_distance,
+        mounting.approach_direction,
+    )
+
+
+@dataclass(frozen=True)
 class ArmCommand:
     arm: str
     T_base_palm: Array  # the hand frame in the arm's base frame
-    T_base_approach: Array  # the palm's approach pose, backed off along -x
+    T_base_approach: Array  # the palm's approach pose, backed off against the approach
     T_base_flange: Array
     joints: dict[str, float]
     approach_joints: dict[str, float]
@@ -105,13 +129,17 @@ def arm_command(
     T_world_base: ArrayLike | None = None,
     T_flange_palm: ArrayLike | None = None,
     approach_distance: float = 0.05,
+    approach_direction: ArrayLike = (1.0, 0.0, 0.0),
 ) -> ArmCommand:
-    """The arm's packet: hand frame, approach pose and joints (IK with the mount)."""
+    """The arm's packet: hand frame, approach pose and joints (IK with the mount). The
+    approach pose is the hand frame backed off ``approach_distance`` [m] against the unit
+    ``approach_direction`` (palm frame: the palm's motion toward the object)."""
     T_wb = np.eye(4) if T_world_base is None else np.asarray(T_world_base, float)
     M = DEFAULT_MOUNT if T_flange_palm is None else np.asarray(T_flange_palm, float)
     T_base_palm = inverse(T_wb) @ np.asarray(T_world_palm, float)
     back = np.eye(4)
-    back[0, 3] = -float(approach_distance)
+    # + 0.0: no negative zeros, so the default gives the numbers it always gave
+    back[:3, 3] = -float(approach_distance) * np.asarray(approach_direction, float) + 0.0
     T_base_approach = T_base_palm @ back
     T_base_flange = T_base_palm @ inverse(M)
     ik = arm_ik(arm, T_base_flange)
