@@ -1,7 +1,8 @@
 """Figures of plans like the paper's: top and side views of the object, the sites and their
-migration paths, the grip forces, the intermediate hand frames and the fingers (initial light,
-final dark, labelled). Each figure comes with its summary (``summary``): the numbers it is
-drawn from, which its title states and its PNG carries (text chunk ``Summary``)."""
+migration paths, the grip forces, the friction cones, the intermediate hand frames and the
+fingers (initial light, final dark, labelled), the task error per step as an inset. Each
+figure comes with its summary (``summary``): the numbers it is drawn from, which its title
+states and its PNG carries (text chunk ``Summary``)."""
 
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ from robot_models.hand import Hand
 from robot_models.registry import load_hand
 from robot_models.workspace import BuildParameters
 from schemas.plan import Plan, PlanRequest
+from service.figure_marks import CONE, cones, error_inset
 from service.mappers.geometry import surface_of
 
 VIEWS = (("top view (x-y)", 0, 1), ("side view (x-z)", 0, 2))
@@ -209,7 +211,7 @@ def _forces(ax: Axes, plan: Plan, i: int, j: int, scale: float) -> None:
             )
 
 
-def _legend(fig: Any, hand: bool, forces: str | None) -> None:
+def _legend(fig: Any, hand: bool, forces: str | None, cone: str | None) -> None:
     handles: list[Any] = [
         Patch(fc=OBJECT, ec="#5b7ea4", label="object"),
         Line2D([], [], color=SITE, lw=1.5, label="site path"),
@@ -218,6 +220,8 @@ def _legend(fig: Any, hand: bool, forces: str | None) -> None:
     ]
     if forces is not None:
         handles.append(Line2D([], [], color=FORCE, lw=2.5, label=forces))
+    if cone is not None:
+        handles.append(Patch(fc=CONE, ec="#b7950b", alpha=0.35, label=cone))
     if hand:
         handles += [
             Line2D([], [], color=START, lw=2, alpha=0.5, label="fingers at the start"),
@@ -255,6 +259,7 @@ def render(req: PlanRequest, plan: Plan, title: str = "") -> bytes:
     scale = 0.6 * surface.bounding_radius / max(forces) if forces and max(forces) > 0 else 0.0
     fig, axes = plt.subplots(1, 2, figsize=(12, 6.2))
     paths = np.array([t.contacts for t in plan.trajectory])  # (steps, n, 3)
+    coned = False
     for ax, (name, i, j) in zip(axes, VIEWS, strict=True):
         hull = ConvexHull(cloud[:, [i, j]])
         poly = cloud[hull.vertices][:, [i, j]]
@@ -265,6 +270,8 @@ def render(req: PlanRequest, plan: Plan, title: str = "") -> bytes:
             ax.plot(*paths[-1, k, [i, j]], "o", color=SITE, ms=6, zorder=5)
         if hand is not None:
             _hand(ax, hand, plan, i, j, centre[[i, j]])
+        if req.friction > 0:
+            coned = cones(ax, plan, req.friction, 0.3 * surface.bounding_radius, i, j) or coned
         if scale > 0:
             _forces(ax, plan, i, j, scale)
         sites = [(c.finger or "site", np.array(c.position)[[i, j]]) for c in plan.contacts]
@@ -278,7 +285,9 @@ def render(req: PlanRequest, plan: Plan, title: str = "") -> bytes:
     key = None
     if scale > 0:
         key = f"grip force on the object (1 cm = {0.01 / scale:.2g} N)"
-    _legend(fig, hand is not None, key)
+    error_inset(axes[1], plan)
+    cone = f"friction cone (\u03bc = {req.friction:g})" if coned else None
+    _legend(fig, hand is not None, key, cone)
     fig.suptitle(title_of(title or plan.id, s), fontsize=11)
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     buf = io.BytesIO()
