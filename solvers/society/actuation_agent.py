@@ -46,17 +46,22 @@ def _ik(finger: Finger, target: Array, q0: Array, iterations: int = 60) -> Array
 
 
 def finger_plan(hand: Hand, command: FingerCommand, clearance: float) -> FingerPlan:
-    """The protocol's view of one packet: its contact, stiffness and x_cmd, the offset from
-    the planned fingertip centre to the contact, and a pre-grasp ``clearance`` out of the
-    object along the contact normal (its joints by IK)."""
+    """The protocol's view of one packet: its contact, stiffness and x_cmd; the finger's
+    controlled point x is its fingertip sphere's point along the contact normal (centre -
+    r n: the point that touches, wherever the plan left the tip; plans keep a small
+    virtual margin off the surface); a pre-grasp ``clearance`` away from
+    the contact along n - x (out of the object along its normal n, and back toward the
+    palm along its -x axis: the finger opens), its joints by IK."""
     f = hand.finger(command.name)
     q = np.array([command.joints[j] for j in f.joint_names], dtype=float)
     centre = f.fingertip(q)
     contact = np.asarray(command.contact, float)
-    offset = contact - centre
-    n = -offset / np.linalg.norm(offset) if np.linalg.norm(offset) > 1e-6 else -contact
-    n = n / np.linalg.norm(n)
-    preshape = contact + clearance * n
+    n = centre - contact  # outward: the planned centre lies off the surface (tip + margin)
+    n = n / np.linalg.norm(n) if np.linalg.norm(n) > 1e-9 else -contact / np.linalg.norm(contact)
+    offset = -f.tip_radius * n  # the fingertip's point that touches: centre - r n
+    u = n - np.array([1.0, 0.0, 0.0])  # out of the object and back toward the palm
+    u = n if np.linalg.norm(u) < 1e-6 else u / np.linalg.norm(u)
+    preshape = contact + clearance * u
     q_pre = _ik(f, preshape - offset, q)
     force = None if command.force is None else np.asarray(command.force, float)
     return FingerPlan(

@@ -3,7 +3,9 @@ the request's mass (inertia of the solid shape, uniform density) and friction.
 
 Shapes: sphere, ellipsoid and cylinder are MuJoCo primitives (the cylinder's caps are flat,
 as the planner's); the rounded box is the convex hull of eight corner spheres (a mesh, exact
-up to the sampling of the corners), which MuJoCo collides as the convex set it is.
+up to the sampling of the corners), which MuJoCo collides as the convex set it is. A
+triangle mesh (a surface with ``vertices`` and ``faces``) is a mesh geom: MuJoCo collides it
+as its convex hull, so a concave object is simulated as its hull (its inertia is the mesh's).
 """
 
 from __future__ import annotations
@@ -18,9 +20,9 @@ from solvers.errors import SolversError
 OBJECT_BODY = "object"
 OBJECT_GEOM = "object_geom"
 # Contact parameters of every hand-object contact (the object's geom has priority, so its
-# values are used): pyramidal cones are not used (elliptic, see the model options);
-# condim 3 (the planner's point contact with friction, no torsional friction);
-# solref (time constant 5 ms, critically damped), solimp MuJoCo's defaults.
+# values are used): condim 3 (the planner's point contact with friction: no torsional or
+# rolling friction), friction mu from the request (elliptic cones: scene.py), solref a 5 ms
+# time constant, critically damped, solimp MuJoCo's defaults.
 CONDIM = 3
 SOLREF = (0.005, 1.0)
 SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
@@ -73,6 +75,14 @@ def add_object(spec: mujoco.MjSpec, surface: Surface, mass: float, friction: flo
     elif isinstance(surface, RoundedBox):
         verts = _rounded_box_vertices(surface.half_extents, float(surface.edge_radius))
         spec.add_mesh(name="object_mesh", uservert=verts.reshape(-1).tolist())
+        geom.type = mujoco.mjtGeom.mjGEOM_MESH
+        geom.meshname = "object_mesh"
+    elif hasattr(surface, "vertices") and hasattr(surface, "faces"):  # a triangle mesh
+        V = np.asarray(surface.vertices, float)
+        F = np.asarray(surface.faces, int)
+        spec.add_mesh(
+            name="object_mesh", uservert=V.reshape(-1).tolist(), userface=F.reshape(-1).tolist()
+        )
         geom.type = mujoco.mjtGeom.mjGEOM_MESH
         geom.meshname = "object_mesh"
     else:

@@ -51,7 +51,7 @@ class Runner:
         self.finger_of = np.full(ng, -1)
         self.names = list(self.plans)
         for i, n in enumerate(self.names):
-            self.finger_of[list(scene.fingers[n].geoms)] = i
+            self.finger_of[list(scene.fingers[n].tip_geoms)] = i  # guarded moves feel these
         self.is_hand = np.zeros(ng, bool)
         self.is_hand[list(scene.hand_geoms)] = True
         self.penetration = 0.0

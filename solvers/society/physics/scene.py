@@ -36,6 +36,7 @@ class FingerHandle:
     dofs: Array  # qvel addresses of the finger's joints, in chain order
     qpos: Array  # qpos addresses, same order
     geoms: frozenset[int]  # every geom of the finger's bodies
+    tip_geoms: frozenset[int]  # the last phalange's: from the last joint's body to the tip
 
 
 @dataclass
@@ -101,7 +102,7 @@ def _hold_object(spec: mujoco.MjSpec) -> None:
 
 
 def _finish(
-    spec: mujoco.MjSpec, finger_joints: dict[str, tuple[str, ...]], tips: dict[str, str]
+    spec: mujoco.MjSpec, finger_joints: dict[str, tuple[str, ...]]
 ) -> tuple[mujoco.MjModel, dict[str, FingerHandle], frozenset[int], frozenset[int]]:
     model = spec.compile()
     fingers = {}
@@ -123,12 +124,19 @@ def _finish(
             geoms_of[owner[b]].add(g)
     for name, joints in finger_joints.items():
         ids = [int(model.joint(jn).id) for jn in joints]
+        site = int(model.site(TIP_SITE.format(name)).id)
+        last, b = int(model.jnt_bodyid[ids[-1]]), int(model.site_bodyid[site])
+        phalange = {b}
+        while b not in (last, 0):
+            b = int(model.body_parentid[b])
+            phalange.add(b)
         fingers[name] = FingerHandle(
             name,
-            int(model.site(TIP_SITE.format(name)).id),
+            site,
             np.array([model.jnt_dofadr[j] for j in ids]),
             np.array([model.jnt_qposadr[j] for j in ids]),
             frozenset(geoms_of[name]),
+            frozenset(g for g in geoms_of[name] if int(model.geom_bodyid[g]) in phalange),
         )
     objg = frozenset(g for g in range(model.ngeom) if model.geom_bodyid[g] == obj)
     if not hand:
@@ -198,7 +206,7 @@ def hand_scene(
     _hold_object(spec)
     _options(spec, gravity, options)
     try:
-        model, handles, objg, handg = _finish(spec, finger_joints, {})
+        model, handles, objg, handg = _finish(spec, finger_joints)
     except ValueError as exc:
         raise SceneError(f"MuJoCo cannot compile the scene: {exc}") from exc
     data = mujoco.MjData(model)
@@ -249,7 +257,7 @@ def fingertip_scene(
     _hold_object(spec)
     _options(spec, gravity, options)
     joints = {n: tuple(f"{n}_{a}" for a in "xyz") for n in centres}
-    model, handles, objg, handg = _finish(spec, joints, {})
+    model, handles, objg, handg = _finish(spec, joints)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     return Scene(
