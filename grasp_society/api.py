@@ -22,7 +22,7 @@ from service.examples import EXAMPLE_PLANS, examples_dir
 from service.settings import get_settings
 
 M = TypeVar("M", bound=BaseModel)
-Request = M | Mapping[str, Any] | str | Path
+Source = Mapping[str, Any] | str | Path  # a mapping, JSON text or a JSON file
 
 
 class InvalidRequest(ValueError):  # noqa: N818 (the name a user looks for)
@@ -57,7 +57,7 @@ def _request(request: object, model: type[M]) -> M:
 
 
 def plan(
-    request: Request[PlanRequest], progress: Callable[[float, str], None] | None = None
+    request: PlanRequest | Source, progress: Callable[[float, str], None] | None = None
 ) -> Plan:
     """Plan a grasp. The first plan with a hand builds its workspace models into the cache
     (``GRASP_SOCIETY_CACHE_DIR``, seconds; ``progress(fraction, message)`` hears of it);
@@ -74,7 +74,7 @@ def plan(
         raise InvalidRequest(str(exc)) from None
 
 
-def analyze(request: Request[AnalysisRequest]) -> Analysis:
+def analyze(request: AnalysisRequest | Source) -> Analysis:
     """Evaluate a given grasp (contacts by point, or a hand's fingertips at a pose)."""
     from service.planning import run_analysis
 
