@@ -130,20 +130,22 @@ def _final_q(hand: Hand, plan: Plan) -> Array:
     return hand.configuration({k: v for fo in plan.fingers for k, v in fo.joints.items()})
 
 
-def _arm(b: _Builder, arm: Arm) -> dict[str, Any]:
-    """The arm at the IK of the final hand pose (its base at the world origin)."""
+def _arm(b: _Builder, arm: Arm, T_world_palm: Array) -> dict[str, Any]:
+    """The arm at the IK of the final hand pose, on its mounting (the request's frames:
+    its base in the world, the hand on its flange; defaults otherwise)."""
     import pinocchio as pin
 
-    from solvers.society.commands import arm_command
+    from service.mappers.grasp import mounting_of
+    from solvers.society.commands import mounted_arm_command
 
-    assert b.plan.hand_pose is not None
-    ac = arm_command(arm, pose_out_to_matrix(b.plan.hand_pose))
+    mounting = mounting_of(getattr(b.req, "frames", None))  # frames: requests since issue 17
+    ac = mounted_arm_command(arm, T_world_palm, mounting)
     q = arm.q_full_nominal.copy()
     q[arm.chain.q_indices] = [ac.joints[n] for n in arm.joint_names]
     data = arm.model.createData()
     pin.framesForwardKinematics(arm.model, data, q)
     base = arm.model.getFrameId(arm.spec.base_frame)
-    T_world_root = np.linalg.inv(np.asarray(data.oMf[base].homogeneous))
+    T_world_root = mounting.T_world_base @ np.linalg.inv(np.asarray(data.oMf[base].homogeneous))
     geometry = robot_geometry(arm.model, arm.urdf_xml, _folders(arm), {})
     b.group("arm")
     for part, T in zip(geometry.parts, geometry.poses(arm.model, q, T_world_root), strict=True):
@@ -257,8 +259,8 @@ def scene_of(
         info.update(more)
         if arm is None and req.arm is not None:
             arm = load_arm(req.arm)
-        if arm is not None:
-            info.update(_arm(b, arm))
+        if arm is not None and plan.hand_pose is not None:
+            info.update(_arm(b, arm, pose_out_to_matrix(plan.hand_pose)))
     else:
         hand = None
     _contacts(b)

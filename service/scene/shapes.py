@@ -15,7 +15,7 @@ from trimesh.visual.material import PBRMaterial
 
 from robot_models.arrays import Array
 from schemas.objects import BoxObject, CylinderObject, EllipsoidObject, ObjectModel, SphereObject
-from service.mappers.geometry import pose_to_matrix
+from service.mappers.geometry import pose_to_matrix, surface_of
 
 RGBA = tuple[float, float, float, float]
 OBJECT: RGBA = (0.79, 0.84, 0.89, 0.7)
@@ -73,8 +73,14 @@ def object_mesh(obj: ObjectModel) -> trimesh.Trimesh:
         m.apply_scale(np.asarray(obj.semi_axes, float))
     elif isinstance(obj, BoxObject):
         m = rounded_box(np.asarray(obj.half_extents, float), obj.edge_radius)
-    else:
-        raise TypeError(f"no scene geometry for object model {type(obj).__name__}")
+    else:  # a mesh object (or any surface that keeps its triangles), posed by the mapper
+        surface = surface_of(obj)
+        V, F = getattr(surface, "vertices", None), getattr(surface, "faces", None)
+        if V is None or F is None:
+            raise TypeError(f"no scene geometry for object model {type(obj).__name__}")
+        m = trimesh.Trimesh(np.asarray(V, float), np.asarray(F, int), process=False)
+        m.apply_transform(surface.pose)
+        return painted(m, OBJECT, "object")
     m.apply_transform(pose_to_matrix(obj.pose))
     return painted(m, OBJECT, "object")
 
