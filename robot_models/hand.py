@@ -18,6 +18,7 @@ from robot_models.conditioning import (
     manipulability_index,
 )
 from robot_models.errors import SpecError
+from robot_models.mesh_references import localize
 from robot_models.spec import FingerSpec, HandSpec, load_spec, resolve_urdf_path
 from robot_models.urdf import frame_id, load_model, urdf_digest
 
@@ -123,10 +124,11 @@ class Finger:
 class Hand:
     """A hand: a Pinocchio model, its palm frame and its fingers (disjoint chains)."""
 
-    def __init__(self, urdf_xml: str, spec: HandSpec) -> None:
+    def __init__(self, urdf_xml: str, spec: HandSpec, digest: str | None = None) -> None:
+        """``digest`` keys caches built from the hand (default: of the URDF text)."""
         self.spec = spec
         self.urdf_xml = urdf_xml
-        self.digest = urdf_digest(urdf_xml)
+        self.digest = digest or urdf_digest(urdf_xml)
         self.model = load_model(urdf_xml)
         self.palm_frame_id = require_fixed_to_root(self.model, spec.palm_frame, "palm")
         self.q_nominal = nominal_configuration(self.model, spec.nominal)
@@ -149,12 +151,22 @@ class Hand:
         spec = load_spec(spec_path)
         if not isinstance(spec, HandSpec):
             raise SpecError(f"{spec_path} is an arm spec, not a hand spec")
-        return cls(Path(urdf_path).read_text(encoding="utf-8"), spec)
+        return cls.from_urdf_file(Path(urdf_path), spec)
 
     @classmethod
     def from_spec(cls, spec: HandSpec) -> Hand:
         """Load the URDF the spec points to (beside it, or in example-robot-data)."""
-        return cls(resolve_urdf_path(spec).read_text(encoding="utf-8"), spec)
+        return cls.from_urdf_file(resolve_urdf_path(spec), spec)
+
+    @classmethod
+    def from_urdf_file(
+        cls, path: Path, spec: HandSpec, package_dirs: tuple[Path, ...] = ()
+    ) -> Hand:
+        """The hand of a URDF file whose mesh references are relative to its folder or
+        ``package://`` ones in ``package_dirs`` (robot_models.mesh_references); the digest
+        covers the mesh files too."""
+        text, digest, _ = localize(path.read_text(encoding="utf-8"), path.parent, package_dirs)
+        return cls(text, spec, digest)
 
     @property
     def name(self) -> str:

@@ -16,6 +16,7 @@ log = logging.getLogger(__name__)
 _HERE = Path(__file__).resolve().parent
 SPEC_DIRS = (_HERE / "urdf", _HERE / "specs")
 _EXTRA_DIRS: list[Path] = []  # folders of uploaded hands (spec JSON beside its URDF)
+_FROM_FILES: dict[str, ModelEntry] = {}  # hands loaded from files by this process (add_hand)
 
 
 def add_spec_dir(folder: Path) -> None:
@@ -40,7 +41,7 @@ class ModelEntry:
     """A named model: its spec, where its URDF comes from, and whether it is installed."""
 
     spec: HandSpec | ArmSpec
-    source: str  # "bundled" or "example-robot-data"
+    source: str  # "bundled", "example-robot-data", "uploaded" or "files"
 
     @property
     def available(self) -> bool:
@@ -70,6 +71,7 @@ def _entries() -> dict[str, ModelEntry]:
                 continue
             if spec.name not in out:  # an upload never shadows a bundled model
                 out[spec.name] = ModelEntry(spec, "uploaded")
+    out.update(_FROM_FILES)
     return out
 
 
@@ -98,6 +100,14 @@ def arm_spec(name: str) -> ArmSpec:
 
 
 _hands: dict[str, Hand] = {}
+
+
+def add_hand(hand: Hand) -> None:
+    """Know ``hand`` (built from files, e.g. by the CLI) by its name in this process; it
+    wins over a model of the same name."""
+    _FROM_FILES[hand.name] = ModelEntry(hand.spec, "files")
+    _entries.cache_clear()
+    _hands[hand.name] = hand
 
 
 def load_hand(name: str) -> Hand:

@@ -91,3 +91,8 @@ class HandUpload(WireModel):
     )  # per joint [rad or m]; default mid-range
     force_limit: ForceLimit = 10.0  # [N] per fingertip
     description: Annotated[str, Field(max_length=1000)] = ""
+    urdf: Annotated[str | None, Field(min_length=1, max_length=255)] = Field(
+        default=None,
+        description="archive uploads only: the URDF's path inside the archive "
+        "(default: the archive's only .urdf file)",
+    )

@@ -15,7 +15,10 @@ from __future__ import annotations
 import asyncio
 import json
 import multiprocessing as mp
+import shutil
 import time
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
 
@@ -63,9 +66,12 @@ def _taken(name: str) -> str | None:
     return None
 
 
-def _check_quota(folder: Path, incoming: int, limits: UploadLimits) -> None:
+def check_quota(folder: Path, incoming: int, limits: UploadLimits) -> None:
+    """The count and the bytes of the uploaded hands (their folders too, not the one
+    being extracted), with ``incoming`` more bytes."""
     specs = list(folder.glob("*.json")) if folder.is_dir() else []
-    used = sum(p.stat().st_size for p in folder.iterdir() if p.is_file()) if specs else 0
+    files = (p for p in folder.rglob("*") if not p.relative_to(folder).parts[0].startswith("."))
+    used = sum(p.stat().st_size for p in files if p.is_file()) if specs else 0
     if len(specs) >= limits.hands:
         raise ProblemError(
             409,
@@ -82,12 +88,16 @@ def _check_quota(folder: Path, incoming: int, limits: UploadLimits) -> None:
         )
 
 
-def screen(text: str, mapping: dict[str, Any], folder: Path, limits: UploadLimits) -> HandSpec:
+def screen(
+    text: str, mapping: dict[str, Any], folder: Path, limits: UploadLimits, meshes: bool = False
+) -> HandSpec:
     """The URDF tree and the spec, checked without building anything (RobotModelError:
-    422); the hand's spec."""
+    422); the hand's spec. Mesh geometry only with ``meshes`` (an archive brings the files;
+    service.hand_archives checks where the references point)."""
     root = screen_urdf(text, limits.urdf_bytes)  # DTDs, entities: refused
-    check_mesh_references(root)
-    if root.find(".//mesh") is not None:
+    if not meshes:
+        check_mesh_references(root)
+    if not meshes and root.find(".//mesh") is not None:
         raise ProblemError(
             422,
             "Invalid URDF",
@@ -151,7 +161,7 @@ async def build(text: str, mapping: dict[str, Any], limits: UploadLimits) -> Bui
     return reply
 
 
-def _write_atomically(path: Path, data: str) -> None:
+def write_atomically(path: Path, data: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     try:
         tmp.write_text(data, encoding="utf-8")
@@ -185,15 +195,11 @@ def _check_name(name: str) -> None:
         )
 
 
-async def upload(
-    text: str, upload_spec: HandUpload, folder: Path, limits: UploadLimits
-) -> HandInfo:
-    """Screen, build and store an uploaded hand (the steps in the module's docstring)."""
+@asynccontextmanager
+async def upload_slot(name: str, limits: UploadLimits) -> AsyncIterator[None]:
+    """The one upload building: 409 when ``name`` is taken (before and after the wait),
+    503 with Retry-After past ``limits.waiting`` queued."""
     global _waiting
-    name = upload_spec.name
-    mapping = {**upload_spec.model_dump(), "urdf": f"{name}.urdf"}
-    spec_json = json.dumps(mapping)
-    incoming = len(text.encode("utf-8")) + len(spec_json.encode("utf-8"))
     _check_name(name)
     if _waiting >= limits.waiting:
         raise ProblemError(
@@ -210,15 +216,27 @@ async def upload(
         _waiting -= 1
     try:
         _check_name(name)  # again: an upload ahead in the queue may have taken it
-        _check_quota(folder, incoming, limits)
+        yield
+    finally:
+        _slot().release()
+
+
+async def upload(
+    text: str, upload_spec: HandUpload, folder: Path, limits: UploadLimits
+) -> HandInfo:
+    """Screen, build and store an uploaded hand (the steps in the module's docstring)."""
+    name = upload_spec.name
+    mapping = {**upload_spec.model_dump(), "urdf": f"{name}.urdf"}
+    spec_json = json.dumps(mapping)
+    incoming = len(text.encode("utf-8")) + len(spec_json.encode("utf-8"))
+    async with upload_slot(name, limits):
+        check_quota(folder, incoming, limits)
         spec = await run_in_threadpool(screen, text, mapping, folder, limits)
         built = await build(text, mapping, limits)
         folder.mkdir(parents=True, exist_ok=True)
-        _write_atomically(folder / f"{name}.urdf", text)
-        _write_atomically(folder / f"{name}.json", spec_json)  # the spec last
+        write_atomically(folder / f"{name}.urdf", text)
+        write_atomically(folder / f"{name}.json", spec_json)  # the spec last
         refresh()
-    finally:
-        _slot().release()
     return hand_info(spec, built)
 
 
@@ -237,7 +255,11 @@ async def remove(name: str, folder: Path) -> None:
             "/problems/bundled-model",
         )
     where = entry.spec.source_dir or folder
+    parts = Path(entry.spec.urdf).parts
     async with _slot():
         (where / f"{name}.json").unlink(missing_ok=True)
-        (where / entry.spec.urdf).unlink(missing_ok=True)
+        if len(parts) > 1 and parts[0] == name:  # an archive's folder
+            await run_in_threadpool(shutil.rmtree, where / name, True)
+        else:
+            (where / entry.spec.urdf).unlink(missing_ok=True)
         refresh()

@@ -9,6 +9,7 @@ from typing import Any
 
 from service.cli.common import (
     EXIT_PLAN_FAILED,
+    UsageError,
     build_parameters,
     load_request,
     progress_line,
@@ -30,6 +31,22 @@ def add(sub: Any) -> None:
     p.add_argument("request", help="plan request file (see examples/fig*.json)")
     p.add_argument("--out", help="write the plan to this file instead of stdout")
     p.add_argument("--json", action="store_true", help="errors as JSON on stderr")
+    p.add_argument(
+        "--hand-urdf",
+        metavar="FILE",
+        help="plan with this hand's URDF (with --hand-spec; replaces the request's hand)",
+    )
+    p.add_argument(
+        "--hand-spec", metavar="FILE", help="the hand's spec, TOML or JSON (its 'urdf' unused)"
+    )
+    p.add_argument(
+        "--package-dir",
+        metavar="DIR",
+        action="append",
+        default=[],
+        help="where package:// meshes lie (DIR/<pkg>/...); repeatable. Other meshes: "
+        "relative to the URDF's folder",
+    )
     p.set_defaults(run=run)
 
 
@@ -39,6 +56,13 @@ def run(args: argparse.Namespace) -> int:
     from service.settings import get_settings
 
     request = load_request(args.request, PlanRequest)
+    if (args.hand_urdf is None) != (args.hand_spec is None):
+        raise UsageError("--hand-urdf and --hand-spec go together")
+    if args.hand_urdf is not None:
+        from service.cli.hand_files import load_hand_files
+
+        name = load_hand_files(args.hand_urdf, args.hand_spec, args.package_dir)
+        request = request.model_copy(update={"hand": name})
     check_fingers(request)
     plan = run_plan(request, get_settings().cache_dir, build_parameters(), progress_line)
     text = plan.model_dump_json(indent=2)

@@ -17,7 +17,7 @@ from robot_models.registry import (
 )
 from schemas.common import Name
 from schemas.service import ArmInfo, FingerInfo, HandInfo
-from service import uploads
+from service import hand_archives, uploads
 from service.deps import SettingsDep, WriteAccess, run_locked
 from service.limits import upload_limits
 from service.problems import PROBLEM_RESPONSES, ProblemError
@@ -106,16 +106,37 @@ async def list_arms() -> list[ArmInfo]:
     responses={503: {"description": "uploads busy (Retry-After)"}},
 )
 async def upload_hand(
-    urdf: Annotated[UploadFile, File(description="the hand's URDF (primitives only)")],
     spec: Annotated[str, Form(max_length=20_000, description="the hand spec, JSON (HandUpload)")],
     settings: SettingsDep,
+    urdf: Annotated[
+        UploadFile | None, File(description="the hand's URDF (primitives only)")
+    ] = None,
+    archive: Annotated[
+        UploadFile | None,
+        File(description="or: a zip or tar.gz of the URDF and its STL, DAE or OBJ meshes"),
+    ] = None,
 ) -> HandInfo:
-    """Register a hand: a URDF (primitives only: no mesh files come with an upload) and its
-    spec (fingers, tip frames and radii, palm frame); then usable by name in plans. Bounded
-    (service.limits.UploadLimits): the URDF's size, the hand's fingers, joints, links and
+    """Register a hand: a URDF (primitives only) or an archive of a URDF and its meshes
+    (``package://`` and relative references resolved inside it), and its spec (fingers,
+    tip frames and radii, palm frame; for an archive, ``urdf`` names the URDF when it
+    holds more than one); then usable by name in plans. Bounded (service.limits.UploadLimits,
+    service.hand_archive.ArchiveLimits): the URDF's size, the archive's size, members and
+    inflated bytes, the meshes' sizes and faces, the hand's fingers, joints, links and
     collision shapes, the number and size of uploaded hands; built in a worker process."""
     limits = upload_limits()
-    data = await urdf.read(limits.urdf_bytes + 1)
+    if (urdf is None) == (archive is None):
+        raise ProblemError(
+            422, "Invalid upload", "send exactly one of the form fields 'urdf' and 'archive'"
+        )
+    folder = uploads_folder(settings)
+    if archive is not None:
+        most = hand_archives.ARCHIVE_LIMITS.archive_bytes
+        blob = await archive.read(most + 1)
+        if len(blob) > most:
+            raise ProblemError(413, "Archive too large", f"the archive exceeds {most} bytes")
+        upload_spec = uploads.parse_upload_spec(spec)
+        return await hand_archives.upload_archive(blob, upload_spec, folder, limits)
+    data = await urdf.read(limits.urdf_bytes + 1) if urdf is not None else b""
     if len(data) > limits.urdf_bytes:
         raise ProblemError(413, "URDF too large", f"the URDF exceeds {limits.urdf_bytes} bytes")
     try:
@@ -123,7 +144,7 @@ async def upload_hand(
     except UnicodeDecodeError as exc:
         raise ProblemError(422, "Invalid URDF", "the URDF is not UTF-8 text") from exc
     upload_spec = uploads.parse_upload_spec(spec)
-    return await uploads.upload(text, upload_spec, uploads_folder(settings), limits)
+    return await uploads.upload(text, upload_spec, folder, limits)
 
 
 @router.delete(
