@@ -47,7 +47,7 @@ def _write(path: Path, lines: list[str]) -> Path:
     return path
 
 
-def _cli(*args: str, env: dict, **kw: object) -> subprocess.Popen | subprocess.CompletedProcess:
+def _cli(*args: str, env: dict) -> subprocess.CompletedProcess:
     cmd = [EXE] if EXE else [sys.executable, "-m", "service.cli"]
     return subprocess.run(
         [*cmd, "batch", *args],
@@ -55,7 +55,6 @@ def _cli(*args: str, env: dict, **kw: object) -> subprocess.Popen | subprocess.C
         text=True,
         timeout=240,
         env={**os.environ, **env},
-        **kw,  # type: ignore[arg-type]
     )
 
 
@@ -152,8 +151,11 @@ def test_kill_9_leaves_readable_output_and_the_next_run_finishes(tmp_path, env) 
     first = len(_journal(out))
     assert 2 <= first < n, "the kill came after the run"
     read_results(out)  # the Parquet parts read (possibly behind the journal)
-    with journal.open("ab") as fh:  # as if the kill had torn the last append
+    # As if the kill had come inside the journal's last append and before a part's rename:
+    with journal.open("ab") as fh:
         fh.write(b'{"plan_id": "torn')
+    for part in (out / "results").glob("*.parquet"):
+        part.rename(part.with_name(part.name + ".tmp"))
     res = _cli(str(path), "--out", str(out), "--workers", "1", env=env)
     assert res.returncode == 0, res.stderr
     assert f"{first} done before, {n - first} planned" in res.stdout

@@ -11,8 +11,8 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
+from collections.abc import Callable, Generator, Iterable, Iterator
+from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 
@@ -44,7 +44,7 @@ def _worker(conn: Connection, config: RunnerConfig, parent_pid: int, name: str) 
         conn.send(runner.run(plan_id, request_json))
 
 
-@dataclass
+@dataclass(eq=False)
 class _Slot:
     name: str
     process: BaseProcess
@@ -52,7 +52,7 @@ class _Slot:
     ready: bool = False
     task: Task | None = None
     started: float = 0.0  # [s] monotonic, when the task was sent (or the process started)
-    done: int = field(default=0)
+    done: int = 0
 
 
 class LocalEngine:
@@ -96,7 +96,9 @@ class LocalEngine:
             slot.process.join()
         slot.conn.close()
 
-    def run(self, tasks: Iterable[Task], deadline_of: Callable[[Task], float]) -> Iterator[Outcome]:
+    def run(
+        self, tasks: Iterable[Task], deadline_of: Callable[[Task], float]
+    ) -> Generator[Outcome, None, None]:
         """Each task's Outcome, as it finishes; the input is read only as workers free up."""
         pending = iter(tasks)
         slots = [self._start() for _ in range(self.workers)]

@@ -12,7 +12,7 @@ cache folder, built there if missing).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from typing import Any
 
 from service.batch.inputs import Task
@@ -84,7 +84,9 @@ class RayEngine:
         self._ray.kill(actor[1], no_restart=True)
         self._start()
 
-    def run(self, tasks: Iterable[Task], deadline_of: Callable[[Task], float]) -> Iterator[Outcome]:
+    def run(
+        self, tasks: Iterable[Task], deadline_of: Callable[[Task], float]
+    ) -> Generator[Outcome, None, None]:
         """Each task's Outcome, as it finishes; the input is read only as actors free up."""
         ray = self._ray
         pending = iter(tasks)

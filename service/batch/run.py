@@ -4,8 +4,9 @@ outcome as it arrives."""
 
 from __future__ import annotations
 
+import contextlib
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -28,7 +29,7 @@ class Engine(Protocol):
 
     def run(
         self, tasks: Iterable[Task], deadline_of: Callable[[Task], float]
-    ) -> Iterator[Outcome]: ...
+    ) -> Generator[Outcome, None, None]: ...
 
 
 @dataclass
@@ -145,15 +146,18 @@ def run_batch(
         if progress is not None:
             progress(state)
         if state.todo:
-            for outcome in engine_of().run(tasks(), deadline_of):
-                output.add(inflight.pop(outcome.plan_id), outcome)
-                if outcome.plan is None:
-                    state.failed += 1
-                    say(f"plan {outcome.plan_id} failed ({outcome.failure}): {outcome.detail}")
-                else:
-                    state.planned += 1
-                if progress is not None:
-                    progress(state)
+            # closing: the workers stop here (Ctrl-C included), not when the generator is
+            # collected
+            with contextlib.closing(engine_of().run(tasks(), deadline_of)) as outcomes:
+                for outcome in outcomes:
+                    output.add(inflight.pop(outcome.plan_id), outcome)
+                    if outcome.plan is None:
+                        state.failed += 1
+                        say(f"plan {outcome.plan_id} failed ({outcome.failure}): {outcome.detail}")
+                    else:
+                        state.planned += 1
+                    if progress is not None:
+                        progress(state)
     finally:
         output.close()
     return BatchReport(
