@@ -24,14 +24,15 @@ NOT_READY: dict[int | str, dict[str, object]] = {
 }
 
 
-def _done(store: Store, plan_id: str) -> JobRow:
-    """A done plan's row: a 404 problem for an unknown id, 409 for one not done."""
+def _done(store: Store, plan_id: str) -> tuple[JobRow, str]:
+    """A done plan's row and its JSON: a 404 problem for an unknown id, 409 for one not
+    done."""
     row = store.get(plan_id)
     if row is None:
         raise ProblemError(404, "No such plan", f"no plan {plan_id!r}")
     if row.state != "done" or row.plan is None:
         raise ProblemError(409, "Plan not ready", f"plan {plan_id!r} is {row.state}")
-    return row
+    return row, row.plan
 
 
 def _scene(plan_json: str, request_json: str) -> bytes:
@@ -54,9 +55,8 @@ async def get_plan_scene(plan_id: str, store: StoreDep, models: ModelPoolDep) ->
     joints, the arm (when the request names one), each contact with its force arrow and
     friction cone, the hand frame's path; named nodes, world frame, metres, +z up. The
     scene's extras carry the trajectory (the moving nodes' transforms per step)."""
-    row = _done(store, plan_id)
-    assert row.plan is not None
-    glb = await models.run(_scene, row.plan, row.request)
+    row, plan_json = _done(store, plan_id)
+    glb = await models.run(_scene, plan_json, row.request)
     return Response(
         glb,
         media_type=GLB,

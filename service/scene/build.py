@@ -201,6 +201,8 @@ def _steps(b: _Builder, hand: Hand | None, geometry: RobotGeometry | None) -> li
     if hand is not None and geometry is not None and plan.hand_pose is not None:
         qs = _step_configurations(b, hand, idx)
     out = []
+    T_palm_root = _T_palm_root(hand) if hand is not None else np.eye(4)
+    finger_of = _finger_of(hand) if hand is not None else {}
     for s_i, (i, s) in enumerate(zip(idx, steps, strict=True)):
         nodes: dict[str, list[float]] = {}
         for k, p in enumerate(s.contacts[: len(plan.contacts)]):
@@ -208,8 +210,7 @@ def _steps(b: _Builder, hand: Hand | None, geometry: RobotGeometry | None) -> li
         if qs and s.hand_pose is not None and hand is not None and geometry is not None:
             T = pose_out_to_matrix(s.hand_pose)
             nodes["hand_frame"] = _matrix(T)
-            finger_of = _finger_of(hand)
-            poses = geometry.poses(hand.model, qs[s_i], T @ _T_palm_root(hand))
+            poses = geometry.poses(hand.model, qs[s_i], T @ T_palm_root)
             for part, P in zip(geometry.parts, poses, strict=True):
                 nodes[f"{finger_of.get(part.joint, 'palm')}/{part.name}"] = _matrix(P)
         e = s.task_error
