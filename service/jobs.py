@@ -1,9 +1,10 @@
-"""Running plans off the event loop: at most ``workers`` plan processes at once (forked from
-a forkserver that preloads the planner), each killed when its deadline (plus a grace) has
-passed or when its job is cancelled. Outcomes go to the store.
+"""Running plans off the event loop: at most ``workers`` plans at once, each in one of the
+long-lived worker processes of ``service.plan_pool`` (warm: models loaded once per worker),
+whose worker is killed and replaced when the plan's deadline (plus a grace) has passed or
+its job is cancelled. Outcomes go to the store.
 
 A job first waits for its hand's workspace models (``service.workspaces``): a build is
-never charged to a plan's deadline, whose clock starts with the plan process. At most
+never charged to a plan's deadline, whose clock starts when the task is sent to a worker. At most
 ``workers + max_queued`` jobs are admitted at once; beyond that ``admit`` raises
 ``QueueFullError`` with the seconds after which to retry.
 """
@@ -22,6 +23,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from service.errors import FailureKind
+from service.plan_pool import WorkerPool
 from service.settings import Settings, uploads_folder
 from service.store import Store, StoreUnavailableError
 from service.worker import Failed, Planned, plan_worker
@@ -47,16 +49,20 @@ class JobRunner:
     store: Store
     settings: Settings
     worker: Callable[..., None] = plan_worker  # module-level (the forkserver imports it)
-    _sem: asyncio.Semaphore = field(init=False)
-    _procs: dict[str, mp.process.BaseProcess] = field(default_factory=dict)
     _tasks: dict[str, asyncio.Task[None]] = field(default_factory=dict)
     _durations: deque[float] = field(default_factory=lambda: deque(maxlen=32))
 
     def __post_init__(self) -> None:
-        self._sem = asyncio.Semaphore(self.settings.workers)
         self._ctx = mp.get_context("forkserver")
         self._ctx.set_forkserver_preload(["service.worker", "service.planning"])
         self.workspaces = Workspaces(self.settings, self._ctx)
+        self._pool = WorkerPool(
+            self._ctx,
+            self.worker,
+            os.getpid(),
+            str(uploads_folder(self.settings)),
+            self.settings.workers,
+        )
 
     async def start(self) -> None:
         """Start the fork server and let it preload the planner (seconds), off the loop: a
@@ -68,6 +74,7 @@ class JobRunner:
             p.join()
 
         await asyncio.to_thread(first)
+        await self._pool.warm()
 
     def task(self, job_id: str) -> asyncio.Task[None] | None:
         """The job's task while it is queued or running."""
@@ -124,51 +131,42 @@ class JobRunner:
             except BuildFailedError as exc:
                 self.store.set_failed(job_id, exc.kind, exc.detail)
                 return
-        async with self._sem:
+        async with self._pool.worker() as w:
             row = self.store.get(job_id)
             if row is None or row.state == "cancelled":
+                w.healthy = True  # it was given nothing
                 return
             self.store.set_state(job_id, "running")
-            parent, child = self._ctx.Pipe(duplex=False)
             s = self.settings
-            proc = self._ctx.Process(
-                target=self.worker,
-                args=(
-                    child,
+            w.conn.send(
+                (
                     job_id,
                     request_json,
                     str(s.cache_dir),
                     s.workspace_samples,
                     s.workspace_resolution,
-                    os.getpid(),
-                    str(uploads_folder(s)),
-                ),
-                daemon=True,
+                )
             )
-            proc.start()  # a round trip to the fork server (started with the runner)
-            child.close()
-            self._procs[job_id] = proc
             start = time.monotonic()
-            limit = start + deadline_s + self.settings.deadline_grace_s
+            limit = start + deadline_s + s.deadline_grace_s
             try:
-                while not parent.poll():
-                    if not proc.is_alive() and not parent.poll():
+                while not await w.readable(min(0.25, limit - time.monotonic())):
+                    if not w.process.is_alive():
                         self.store.set_failed(
                             job_id,
                             FailureKind.WORKER_DIED,
-                            f"the worker died (exit code {proc.exitcode})",
+                            f"the worker died (exit code {w.process.exitcode})",
                         )
                         return
                     if time.monotonic() > limit:
-                        proc.kill()
                         self.store.set_failed(
                             job_id,
                             FailureKind.DEADLINE,
                             "the plan ran past its deadline and was stopped",
                         )
                         return
-                    await asyncio.sleep(0.01)
-                reply = parent.recv()
+                reply = w.conn.recv()
+                w.healthy = True
                 self._durations.append(time.monotonic() - start)
                 if isinstance(reply, Planned):
                     self.store.set_done(job_id, reply.plan, reply.commands)
@@ -179,16 +177,13 @@ class JobRunner:
                         job_id, FailureKind.INTERNAL, f"the worker answered {type(reply).__name__}"
                     )
             except (EOFError, OSError):
-                self.store.set_failed(job_id, FailureKind.WORKER_DIED, "the worker died")
+                code = w.process.exitcode
+                self.store.set_failed(
+                    job_id, FailureKind.WORKER_DIED, f"the worker died (exit code {code})"
+                )
             except asyncio.CancelledError:
-                proc.kill()
                 self.store.set_state(job_id, "cancelled", detail="cancelled")
                 raise
-            finally:
-                self._procs.pop(job_id, None)
-                parent.close()
-                proc.kill()  # it answered (or must stop): no need to wait for its exit
-                await asyncio.to_thread(proc.join, 1)
 
     def cancel(self, job_id: str) -> bool:
         """Stop a queued or running job; True when there was one."""
@@ -208,3 +203,4 @@ class JobRunner:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await t
         await self.workspaces.shutdown()
+        await self._pool.shutdown()

@@ -1,6 +1,9 @@
-"""The planning worker: one process per plan, so a deadline or a cancel can stop it hard.
-It answers with one message: ``Planned`` (the plan and its hand's packets, JSON) or
-``Failed`` (the kind of failure and a one-line reason)."""
+"""The planning worker: a long-lived process that plans one request at a time (``serve``),
+keeping the hands and workspace models it has loaded, so that a plan pays for neither a
+process start nor a model load; a deadline or a cancel still stops it hard (the job runner
+kills the process and starts another). Each task is answered with one message: ``Planned``
+(the plan and its hand's packets, JSON) or ``Failed`` (the kind of failure and a one-line
+reason)."""
 
 from __future__ import annotations
 
@@ -9,6 +12,7 @@ import sys
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -54,6 +58,35 @@ def _watch(server_pid: int) -> None:
             pass
 
 
+def serve(conn: Connection, task: Callable[..., None], server_pid: int, uploads_dir: str) -> None:
+    """A worker's life: ``task(conn, *args)`` for every ``args`` received, until None or the
+    server is gone. Hands uploaded (or removed) since the last task are rescanned first."""
+    from robot_models.registry import add_spec_dir, refresh
+
+    threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
+    uploads = Path(uploads_dir)
+    add_spec_dir(uploads)
+    seen = _stamp(uploads)
+    while True:
+        try:
+            args = conn.recv()
+        except (EOFError, OSError):
+            return
+        if args is None:
+            return
+        if (now := _stamp(uploads)) != seen:
+            refresh()
+            seen = now
+        task(conn, *args)
+
+
+def _stamp(folder: Path) -> int | None:
+    try:
+        return folder.stat().st_mtime_ns
+    except OSError:
+        return None
+
+
 def plan_worker(
     conn: Connection,
     plan_id: str,
@@ -64,7 +97,7 @@ def plan_worker(
     server_pid: int | None = None,
     uploads_dir: str | None = None,
 ) -> None:
-    """Plan the request (already checked by the route) and send Planned or Failed; exit."""
+    """Plan the request (already checked by the route) and send Planned or Failed."""
     if server_pid is not None:
         threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
     reply: Planned | Failed
@@ -90,7 +123,4 @@ def plan_worker(
         reply = Planned(planned.plan.model_dump_json(), stored_hand_commands(planned.hand_commands))
     except Exception as exc:  # reported to the job, never raised in the server
         reply = failed(exc)
-    try:
-        conn.send(reply)
-    finally:
-        conn.close()
+    conn.send(reply)

@@ -1,5 +1,7 @@
 """The disk cache of workspace models: one ``.npz`` file per model, keyed by the URDF's
-content, the finger and the build parameters, written atomically."""
+content, the finger and the build parameters, written atomically. A process keeps the
+models it has loaded (a long-lived plan worker loads each file once), keyed by the file
+and its modification time."""
 
 from __future__ import annotations
 
@@ -15,6 +17,26 @@ from robot_models.workspace.builder import BuildParameters, Progress, build_work
 from robot_models.workspace.model import WorkspaceModel
 
 FORMAT_VERSION = 1
+KEPT = 64  # models a process keeps loaded
+
+_loaded: dict[Path, tuple[int, WorkspaceModel]] = {}
+
+
+def _load_kept(path: Path) -> WorkspaceModel | None:
+    """The model at ``path``, from this process's memory when the file is unchanged."""
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        return None
+    kept = _loaded.get(path)
+    if kept is not None and kept[0] == stamp:
+        return kept[1]
+    model = load_model(path)
+    if model is not None:
+        if len(_loaded) >= KEPT:
+            _loaded.pop(next(iter(_loaded)))
+        _loaded[path] = (stamp, model)
+    return model
 
 
 def cache_key(hand: Hand, finger: Finger, params: BuildParameters) -> str:
@@ -85,7 +107,7 @@ def load_or_build(
         return build_workspace(hand, finger, params, progress)
     key = cache_key(hand, hand.finger(finger), params)
     path = Path(cache_dir) / f"workspace-{hand.name}-{finger}-{key}.npz"
-    model = load_model(path)
+    model = _load_kept(path)
     if model is not None:
         return model
     model = build_workspace(hand, finger, params, progress)
