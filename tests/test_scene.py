@@ -164,3 +164,18 @@ def test_a_hand_with_no_geometry_gets_spheres_and_segments(planned, utah) -> Non
         np.testing.assert_allclose(centre, tip_in_world(utah, plan, name), atol=1e-6)
         np.testing.assert_allclose(mesh.extents, 2 * f.tip_radius, rtol=0.05)
         assert any(n.startswith(f"{name}/") and n.endswith("_segments") for n in loaded.graph.nodes)
+
+
+def test_mesh_geometry_of_a_urdf_loads(allegro) -> None:
+    """The Allegro hand's visual geometry is STL meshes (read by coal): every moving joint
+    of the hand carries a part with triangles, and every part's vertices lie within the
+    hand's reach of its joint (a mesh in metres, not millimetres)."""
+    from service.scene.build import _hand_geometry
+
+    g = _hand_geometry(allegro)
+    assert g.source == "visual"
+    joints = {p.joint for p in g.parts if len(p.mesh.faces) > 0}
+    assert set(range(1, allegro.model.njoints)) <= joints
+    for p in g.parts:
+        local = trimesh.transform_points(p.mesh.vertices, p.placement)
+        assert np.linalg.norm(local, axis=1).max() < 0.2

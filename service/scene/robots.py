@@ -61,7 +61,8 @@ def _mesh_of(geometry: object) -> trimesh.Trimesh | None:
         return trimesh.creation.capsule(height=2 * geometry.halfLength, radius=geometry.radius)
     if isinstance(geometry, coal.BVHModelBase) and geometry.num_tris > 0:
         v = np.asarray(geometry.vertices(), float)
-        f = np.array([list(geometry.tri_indices(i)) for i in range(geometry.num_tris)], int)
+        tris = (geometry.tri_indices(i) for i in range(geometry.num_tris))
+        f = np.array([(t[0], t[1], t[2]) for t in tris], int)
         return trimesh.Trimesh(v, f, process=False)
     return None
 
