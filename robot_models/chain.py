@@ -183,6 +183,26 @@ class KinematicChain:
                 J[:, :3, k] = axes[k]
         return p_tip, R_tip, J
 
+    def batch_tips(self, Q: Array) -> Array:
+        """Tip positions (N, 3) of N configurations (N, dof), root frame: ``batch_kinematics``
+        without the orientations' last step and the Jacobians."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        if Q.shape[1] != self.dof:
+            raise ConfigurationError(f"Q must have {self.dof} columns, got shape {Q.shape}")
+        N = Q.shape[0]
+        T0 = self._T_rootframe_rootjoint
+        R = np.broadcast_to(T0[:3, :3], (N, 3, 3))
+        p = np.broadcast_to(T0[:3, 3], (N, 3))
+        for k, jt in enumerate(self.joints):
+            M = jt.placement
+            p = p + R @ M[:3, 3]
+            R = R @ M[:3, :3]
+            if jt.revolute:
+                R = R @ _rodrigues(jt.axis, Q[:, k])
+            else:
+                p = p + (R @ jt.axis) * Q[:, k, None]
+        return np.asarray(p + R @ self._F_tip[:3, 3])
+
 
 def _rodrigues(axis: Array, angles: Array) -> Array:
     """(N, 3, 3) rotations about one fixed unit axis by N angles."""

@@ -104,6 +104,10 @@ class Finger:
         p, _, J = self.chain.batch_kinematics(np.asarray(Q, float))
         return p, J[:, :3, :]
 
+    def batch_tips(self, Q: ArrayLike) -> Array:
+        """Fingertip positions (N, 3) of many configurations, palm frame (numpy, no Jacobian)."""
+        return self.chain.batch_tips(np.asarray(Q, float))
+
     def batch_index(self, Q: ArrayLike) -> tuple[Array, Array]:
         """Fingertip positions (N, 3) and weighted indices (N,) of many configurations."""
         Q = np.atleast_2d(np.asarray(Q, float))

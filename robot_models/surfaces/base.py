@@ -66,7 +66,7 @@ def tangent_frame(n: Array, S: Array) -> tuple[Array, Array, Array, Array, Array
     Pa = a - n * (n @ a)
     norm = float(np.linalg.norm(Pa))
     t2 = Pa / norm
-    t1 = np.cross(t2, n)
+    t1 = _cross(t2, n)
     dn_ds = np.empty((2, 3))
     dt1_ds = np.empty((2, 3))
     dt2_ds = np.empty((2, 3))
@@ -76,8 +76,15 @@ def tangent_frame(n: Array, S: Array) -> tuple[Array, Array, Array, Array, Array
         dt2 = (dPa - t2 * (t2 @ dPa)) / norm
         dn_ds[k] = dn
         dt2_ds[k] = dt2
-        dt1_ds[k] = np.cross(dt2, n) + np.cross(t2, dn)
+        dt1_ds[k] = _cross(dt2, n) + _cross(t2, dn)
     return t1, t2, dn_ds, dt1_ds, dt2_ds
+
+
+def _cross(a: Array, b: Array) -> Array:
+    """a x b of two 3-vectors (np.cross costs microseconds of argument handling)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def check_pose(pose: ArrayLike | None) -> Array:
@@ -158,6 +165,12 @@ class Surface(ABC):
         p, _, _, _ = self._closest(x)
         d = float(np.linalg.norm(x - p))
         return -d if self.inside(x) else d
+
+    def signed_distances(self, X: ArrayLike) -> Array:
+        """``signed_distance`` of many object-frame points (N, 3) at once (N,); shapes with a
+        closed form override it, the rest evaluate point by point."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        return np.array([self.signed_distance(x) for x in X])
 
     def to_object(self, x_world: ArrayLike) -> Array:
         return transform_point(self._pose_inv, x_world)

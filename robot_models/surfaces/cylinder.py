@@ -37,6 +37,17 @@ class Cylinder(Surface):
         x = np.asarray(x, float)
         return bool(np.hypot(x[0], x[1]) < self.radius and abs(x[2]) < self.height / 2)
 
+    def signed_distances(self, X: ArrayLike) -> Array:
+        """Closed form of ``signed_distance`` for many points: inside, max(rho - r, |z| - h/2);
+        outside, the distance to the nearest of side, rim and caps."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        dr = np.hypot(X[:, 0], X[:, 1]) - self.radius
+        dz = np.abs(X[:, 2]) - self.height / 2
+        out = np.hypot(np.maximum(dr, 0.0), np.maximum(dz, 0.0))
+        inner = (dr <= 0) & (dz <= 0)
+        out[inner] = np.maximum(dr, dz)[inner]
+        return np.asarray(out)
+
     def _closest(self, x: Array) -> tuple[Array, Array, Array, str]:
         r, hh = self.radius, self.height / 2
         rho = float(np.hypot(x[0], x[1]))

@@ -24,6 +24,11 @@ class Sphere(Surface):
     def inside(self, x: ArrayLike) -> bool:
         return bool(np.linalg.norm(np.asarray(x, float)) < self.radius)
 
+    def signed_distances(self, X: ArrayLike) -> Array:
+        """|x| - r for many points."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        return np.asarray(np.linalg.norm(X, axis=1) - self.radius)
+
     def _closest(self, x: Array) -> tuple[Array, Array, Array, str]:
         d = float(np.linalg.norm(x))
         n = x / d if d > 0 else np.array([1.0, 0.0, 0.0])

@@ -52,18 +52,18 @@ def closing_touches(
     f = hand.finger(finger)
     surface = problem.surface
     R, p = T_world_palm[:3, :3], T_world_palm[:3, 3]
+    T_object = surface.pose
     touches = []
     for start, end in ((f.lower, f.upper), (f.upper, f.lower)):
         a, b = start.copy(), end.copy()
         a[0] = b[0] = f.nominal[0]
-        for k, s in enumerate(np.linspace(0.0, 1.0, SWEEP_STEPS + 1)):
-            q = a + s * (b - a)
-            tip = R @ f.fingertip(q) + p
-            gap = surface.signed_distance(surface.to_object(tip)) - f.tip_radius
-            if gap <= 0.0:
-                if k > 0:  # a sweep that starts inside the object is no opening
-                    touches.append(Touch(surface.project_world(tip), q))
-                break
+        Q = a + np.linspace(0.0, 1.0, SWEEP_STEPS + 1)[:, None] * (b - a)
+        # The whole sweep in one kinematics pass and one distance pass (object frame).
+        tips = (f.batch_tips(Q) @ R.T + p - T_object[:3, 3]) @ T_object[:3, :3]
+        touching = np.flatnonzero(surface.signed_distances(tips) - f.tip_radius <= 0.0)
+        if len(touching) and touching[0] > 0:  # a sweep that starts inside is no opening
+            k = int(touching[0])
+            touches.append(Touch(surface.project(tips[k]), Q[k]))
     return touches
 
 

@@ -23,6 +23,7 @@ from solvers.errors import SubproblemError
 from solvers.society.grasp_model import GraspModel
 from solvers.society.holding import HandSites
 from solvers.society.state import GraspState
+from solvers.subproblems.hand_gradient import twist_gradient
 from solvers.subproblems.hand_step import (
     HandStep,
     conditioning_model,
@@ -127,6 +128,8 @@ class HandPrerogative:
     def task_step(self, state: GraspState, current: TaskErrorResult) -> HandMove:
         if self.method == "qp":
             return self._task_step_qp(state, current)
+        if self.method == "gradient" and current.capability_duals:
+            return self._task_step_gradient(state, current)
         tried: dict[bytes, tuple[GraspState, TaskErrorResult]] = {}
 
         def task_error(xi: Array) -> float:
@@ -150,6 +153,53 @@ class HandPrerogative:
             self.step_v, self.step_w = self.step_v / 2, self.step_w / 2
         return HandMove(state, current, False)
 
+    def _reach(self, state: GraspState) -> tuple[list[FingerReach], HandStep]:
+        """Each site's finger reach (joints following the fingertip) and the hand-step QP."""
+        reach = []
+        for site in state.sites:
+            f = self.sites.hand.finger(site.finger)
+            q = state.joints[site.finger]
+            reach.append(
+                FingerReach(f.jacobian(q), q, f.lower, f.upper, fingertip_motion(f.fingertip(q)))
+            )
+        dofs = tuple(r.dof for r in reach)
+        if dofs not in self._qp:
+            self._qp[dofs] = HandStep(dofs, self.model.settings.qp_options)
+        return reach, self._qp[dofs]
+
+    def _task_step_gradient(self, state: GraspState, current: TaskErrorResult) -> HandMove:
+        """One hand-step QP from the analytic gradient g = d||E||/dxi (the SOCP's capability
+        duals chained through the fingers' reach, ``hand_gradient``): the steepest descent
+        in the trust region's scaled norm, H = ||D g|| D^-2 with D = diag(trust), within the
+        fingers' joint limits; one task-error evaluation per step tried. The linear model
+        bounds what a smaller step can win: when even this trust region predicts less than
+        half the least gain, no step is tried."""
+        model = self.model
+        g = twist_gradient(current, self.sites.twist_derivative(state, model.contacts(state)))
+        reach, qp = self._reach(state)
+        target = current.error * (1 - self.min_gain)
+        tv, tw = self.step_v * 2, self.step_w * 2
+        while tv >= self.min_trust_v:
+            D = np.array([tv] * 3 + [tw] * 3)
+            predicted = float(np.linalg.norm(D * g))  # the linear decrease of the free step
+            if predicted < 0.5 * self.min_gain * current.error:
+                break
+            res = qp.solve(predicted * np.diag(1 / D**2), g, reach, tv, tw)
+            model.counter.add(res.info)
+            if res.info.status.usable:
+                moved = self._move(state, res.twist)
+                if moved is not None:
+                    err = model.error(moved)
+                    if err.info.status.usable and err.error < target:
+                        self.step_v, self.step_w = (
+                            min(tv, self.trust_v) / 2,
+                            min(tw, self.trust_w) / 2,
+                        )
+                        return HandMove(moved, err, True)
+            tv, tw = tv / 2, tw / 2
+        self.step_v, self.step_w = max(tv / 2, self.min_trust_v / 2), max(tw / 2, 1e-4)
+        return HandMove(state, current, False)
+
     def _task_step_qp(self, state: GraspState, current: TaskErrorResult) -> HandMove:
         """Finite-difference Jacobian of the residuals w.r.t. the twist, then the QP."""
         h = np.array([1e-4] * 3 + [1e-3] * 3)
@@ -164,17 +214,7 @@ class HandPrerogative:
             cols.append((self.model.error(moved).residuals.reshape(-1) - E0) / h[k])
         H, g = task_model(E0, np.array(cols).T)
         model = self.model
-        reach = []
-        for site in state.sites:
-            f = self.sites.hand.finger(site.finger)
-            q = state.joints[site.finger]
-            reach.append(
-                FingerReach(f.jacobian(q), q, f.lower, f.upper, fingertip_motion(f.fingertip(q)))
-            )
-        dofs = tuple(r.dof for r in reach)
-        if dofs not in self._qp:
-            self._qp[dofs] = HandStep(dofs, model.settings.qp_options)
-        qp = self._qp[dofs]
+        reach, qp = self._reach(state)
         tv, tw = self.step_v * 2, self.step_w * 2
         while tv >= self.min_trust_v:
             res = qp.solve(H, g, reach, tv, tw)

@@ -36,6 +36,7 @@ from solvers.subproblems.contact_system import (
     object_only_system,
     torque_polytope,
 )
+from solvers.subproblems.hand_gradient import CapabilityDerivative, capability_derivative
 from solvers.subproblems.ik import DifferentialIK, IKResult, finger_ik
 from solvers.subproblems.reach import FingerReach
 
@@ -170,6 +171,23 @@ class HandSites(Holding):
             R_object_palm,
             self.force_limit,
             [self.sigma_ref(n) for n in names],
+        )
+
+    def twist_derivative(
+        self, state: GraspState, contacts: list[PointContact]
+    ) -> CapabilityDerivative:
+        """The capability sets' derivative with respect to the hand twist, the fingers
+        following by the minimum-norm differential IK (``hand_gradient``)."""
+        R_object_palm = state.surface.pose[:3, :3].T @ self._pose(state)[:3, :3]
+        names = [s.finger for s in state.sites]
+        return capability_derivative(
+            contacts,
+            [self.hand.finger(n) for n in names],
+            [state.joints[n] for n in names],
+            R_object_palm,
+            self.force_limit,
+            [self.sigma_ref(n) for n in names],
+            self.capability,
         )
 
     def follow(self, candidate: GraspState, T_world_palm: Array | None) -> GraspState | None:

@@ -58,7 +58,7 @@ class PlanProblem:
     initial_points: Mapping[str, Array] = field(default_factory=dict)  # world [m]
     max_iterations: int = 300
     deadline_s: float = 10.0  # [s]
-    hand_method: str = "virtual"
+    hand_method: str = "gradient"  # or "virtual" (the paper's search), "qp"
     # automatic hand pose: 1 fingertips off the near side, 0 around; None searches a few
     initial_depth: float | None = None
 

@@ -36,6 +36,7 @@ class DirectForceSet:
         self._cap: list[tuple[int, int]] = []  # (block, first row)
         self._plus_one: list[int] = []  # blocks holding +1 (margin terms)
         self._minus_one: list[int] = []  # blocks holding -1 (f_n in f_n - m >= 0)
+        self._rows = tuple(int(r) for r in rows) if kind == "torque" else (0,) * n
         for i in range(n):
             c = col + 3 * i
             r = prog.rows("soc", 3)
@@ -73,6 +74,14 @@ class DirectForceSet:
             p.set_a(block, [[1.0]])
         for block in self._minus_one:
             p.set_a(block, [[-1.0]])
+
+    def capability_duals(self, z: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Per contact, the duals of its capability rows in the solution's ``z``:
+        (z_0, z_1..3) of the ellipsoid's SOC(4), or the 2 r_i duals of b -+ B f >= 0."""
+        out = []
+        for (_, r), rows in zip(self._cap, self._rows, strict=True):
+            out.append(z[r : r + (4 if self.kind == "ellipsoid" else 2 * rows)].copy())
+        return tuple(out)
 
 
 class CvxpyForceSet:

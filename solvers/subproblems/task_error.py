@@ -21,7 +21,7 @@ sum_k (||e_k|| / ||E||) d||e_k||/ds.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cvxpy as cp
 import numpy as np
@@ -58,6 +58,9 @@ class TaskErrorResult:
     info: SolveInfo
     model: str
     data: TaskErrorData
+    # [k][i]: the duals of contact i's capability rows in task wrench k's block (the SOCP
+    # model's direct path; empty otherwise): what hand_gradient chains to the hand twist.
+    capability_duals: tuple[tuple[Array, ...], ...] = ()
 
     @property
     def error_vector(self) -> Array:
@@ -178,7 +181,11 @@ class TaskError(Subproblem[TaskErrorData, TaskErrorResult, TaskErrorProgram, Tas
         sol = p.solve(self.options)
         forces = sol.x[: K * 3 * n].reshape(K, n, 3)
         duals = np.array([sol.z[r + 1 : r + 7] for r in prog.rows])
-        return self._result(data, forces, duals, sol.info.objective, sol.info)
+        res = self._result(data, forces, duals, sol.info.objective, sol.info)
+        if not sol.info.status.usable:
+            return res
+        cap = tuple(fs.capability_duals(sol.z) for fs in prog.force_sets)
+        return replace(res, capability_duals=cap)
 
     # --- cvxpy path ---------------------------------------------------------------------
     def formulate(self) -> TaskErrorForm:

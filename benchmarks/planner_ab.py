@@ -1,0 +1,164 @@
+"""Planner before / after in one run: a baseline checkout and this tree, alternately.
+
+The machine is shared, so the two are never timed apart: every round runs one worker
+process per variant in turn (``base``: the baseline ref's code, its defaults; ``virtual``:
+this tree with the paper's virtual-displacement task step, i.e. every lever but the
+gradient step; ``gradient``: this tree as it plans by default), each worker planning
+every example warm (one untimed plan first) ``--repeat`` times on one core (single-threaded
+BLAS) and measuring the unit, one bare 4-contact Clarabel capability SOCP, in the same
+process. Reported: per example and variant the median over rounds of each worker's median
+plan time [ms] and [units], the solves, the share of time outside the solvers, the status
+and task error, and the ratios base / gradient and virtual / gradient.
+
+    python benchmarks/planner_ab.py [--baseline REF] [--rounds 3] [--repeat 3]
+        [--examples fig7_four_fingers,...] [--json OUT]
+"""
+
+from __future__ import annotations
+
+import os
+
+for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(var, "1")
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_EXAMPLES = [
+    "fig4_two_sites",
+    "fig5_index_isotropic",
+    "fig6_index_minus_y",
+    "fig7_four_fingers",
+    "fig7_three_fingers",
+    "fig7_thumb_index",
+    "allegro_sphere",
+    "allegro_cylinder",
+]
+
+
+def worker(examples: list[str], repeat: int, method: str | None) -> None:
+    """Plan each example warm ``repeat`` times; one JSON line per example on stdout."""
+    import numpy as np
+
+    sys.path.insert(0, str(Path.cwd()))  # the tree under test: benchmarks/plans.py's unit
+    from benchmarks.plans import unit_solve_ms
+    from schemas.plan import PlanRequest
+    from service.examples import examples_dir
+    from service.planning import plan_problem
+    from service.settings import get_settings
+    from solvers.society.conditioning_agent import plan
+
+    unit = unit_solve_ms()
+    for name in examples:
+        req = PlanRequest.model_validate_json((examples_dir() / f"{name}.json").read_text())
+        problem = plan_problem(req, get_settings().cache_dir)
+        problem = dataclasses.replace(problem, deadline_s=600.0)
+        if method is not None:
+            problem = dataclasses.replace(problem, hand_method=method)
+        plan(problem)  # warm: subproblems built, caches filled
+        times, results = [], []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            results.append(plan(problem))
+            times.append(time.perf_counter() - t0)
+        r = results[int(np.argsort(times)[len(times) // 2])]
+        wall = float(np.median(times))
+        row = {
+            "example": name,
+            "wall_ms": 1e3 * wall,
+            "unit_ms": unit,
+            "units": 1e3 * wall / unit,
+            "solves": r.solves,
+            "outside_share": 1 - r.solve_time_s / wall,
+            "status": r.status,
+            "task_error": float(r.error.error),
+            "force_closure": bool(r.metrics.force_closure),
+        }
+        print(json.dumps(row), flush=True)
+
+
+def _run(tree: Path, examples: list[str], repeat: int, method: str | None) -> list[dict]:
+    cmd = [sys.executable, str(tree / "benchmarks" / "planner_ab.py"), "--worker"]
+    cmd += ["--examples", ",".join(examples), "--repeat", str(repeat)]
+    if method is not None:
+        cmd += ["--method", method]
+    if not (tree / "benchmarks" / "planner_ab.py").exists():  # a baseline without this script
+        cmd[1] = str(Path(__file__).resolve())
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    out = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, check=True)
+    return [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--baseline", default="491a8d5", help="git ref of the code before")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--examples", default=",".join(DEFAULT_EXAMPLES))
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--method", default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    examples = args.examples.split(",")
+    if args.worker:
+        worker(examples, args.repeat, args.method)
+        return
+    with tempfile.TemporaryDirectory(prefix="planner-ab-") as tmp:
+        base = Path(tmp)
+        archive = subprocess.run(
+            ["git", "-C", str(ROOT), "archive", args.baseline], capture_output=True, check=True
+        )
+        subprocess.run(["tar", "-x", "-C", str(base)], input=archive.stdout, check=True)
+        variants = {"base": (base, None), "virtual": (ROOT, "virtual"), "gradient": (ROOT, None)}
+        rows: dict[tuple[str, str], list[dict]] = {}
+        for _ in range(args.rounds):
+            for v, (tree, method) in variants.items():
+                for row in _run(tree, examples, args.repeat, method):
+                    rows.setdefault((row["example"], v), []).append(row)
+    print(f"baseline {args.baseline}; {args.rounds} rounds x {args.repeat} warm plans, one core\n")
+    print(
+        "| example | variant | wall [ms] | units | unit [us] | solves | outside solvers | "
+        "status | task error | closure |"
+    )
+    print("|---|---|---:|---:|---:|---:|---:|---|---:|:---:|")
+    summary = []
+    for name in examples:
+        med = {}
+        for v in variants:
+            rs = rows[(name, v)]
+            m = {k: statistics.median(r[k] for r in rs) for k in ("wall_ms", "units", "unit_ms")}
+            last = rs[-1]
+            med[v] = m
+            print(
+                f"| {name} | {v} | {m['wall_ms']:.0f} | {m['units']:.0f} | "
+                f"{1e3 * m['unit_ms']:.0f} | {last['solves']} | "
+                f"{100 * last['outside_share']:.0f} % | {last['status']} | "
+                f"{last['task_error']:.3g} | {'yes' if last['force_closure'] else 'no'} |"
+            )
+        summary.append(
+            (
+                name,
+                med["base"]["units"] / med["gradient"]["units"],
+                med["virtual"]["units"] / med["gradient"]["units"],
+            )
+        )
+    print("\n| example | base / gradient (units) | virtual / gradient (units) |")
+    print("|---|---:|---:|")
+    for name, a, b in summary:
+        print(f"| {name} | {a:.2f} | {b:.2f} |")
+    if args.json:
+        Path(args.json).write_text(
+            json.dumps({f"{k[0]}/{k[1]}": v for k, v in rows.items()}, indent=2)
+        )
+
+
+if __name__ == "__main__":
+    main()
