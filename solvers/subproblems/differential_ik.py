@@ -7,7 +7,9 @@ Each iteration solves
     s.t.      max(q_min - q, -step) <= dq <= min(q_max - q, step)
 
 with e the task error, until ||e|| is below the tolerance (``run``). When the unconstrained
-minimizer lies inside the bounds it is the QP's solution, taken without a solver call.
+minimizer lies inside the bounds it is the QP's solution, taken without a solver call;
+when it is not, the exact box QP by active sets (``box_qp``, KKT-checked), the QP solver
+only when that does not settle.
 """
 
 from __future__ import annotations
@@ -24,6 +26,35 @@ from solvers.programs.cvx import solve_cvxpy
 from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
 from solvers.subproblems.subproblem import Subproblem
+
+
+def box_qp(
+    H: Array, c: Array, lo: Array, hi: Array, tol: float = 1e-12
+) -> tuple[Array, Array] | None:
+    """The exact minimizer of 1/2 x'Hx - c'x over lo <= x <= hi (H positive definite) by
+    primal active sets, with its bound multipliers (x, y) (y > 0 at an upper bound, < 0 at a
+    lower one, OSQP's convention); None when the KKT conditions are not met within a few
+    passes (the caller then solves the QP)."""
+    n = len(c)
+    at_lo, at_hi = np.zeros(n, bool), np.zeros(n, bool)
+    for _ in range(2 * n + 2):
+        x = np.where(at_lo, lo, np.where(at_hi, hi, 0.0))
+        free = ~(at_lo | at_hi)
+        if free.any():
+            rhs = c[free] - H[np.ix_(free, ~free)] @ x[~free]
+            x[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
+        below, above = free & (x < lo - tol), free & (x > hi + tol)
+        if below.any() or above.any():
+            at_lo |= below
+            at_hi |= above
+            continue
+        y = c - H @ x  # -grad: must be <= 0 at a lower bound, >= 0 at an upper one
+        bad = (at_lo & (y > tol)) | (at_hi & (y < -tol))
+        if not bad.any():
+            return np.clip(x, lo, hi), np.where(free, 0.0, y)
+        worst = int(np.argmax(np.where(bad, np.abs(y), -1.0)))
+        at_lo[worst] = at_hi[worst] = False
+    return None
 
 
 @dataclass(frozen=True, slots=True)
@@ -146,6 +177,13 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
                     SolveInfo(SolveStatus.OPTIMAL, "closed-form"),
                     data,
                 )
+            lo = np.maximum(data.lower - q, -data.max_step)
+            hi = np.minimum(data.upper - q, data.max_step)
+            c = J.T @ e + (W * pref if pref is not None else 0.0)
+            exact = box_qp(H, c, lo, hi)
+            if exact is not None:
+                x, y = exact
+                return IKStepResult(x, y, SolveInfo(SolveStatus.OPTIMAL, "active-set"), data)
         prog = self.program
         qp = prog.program
         qp.set_p(prog.P, 2 * (J.T @ J + (data.damping + W) * np.eye(self.dof)))

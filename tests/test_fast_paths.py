@@ -1,0 +1,97 @@
+"""The planner's fast paths against the slow ones they replace: the IK step's exact box QP
+against Clarabel, batched fingertips against Pinocchio, batched signed distances against
+the per-point closest-point query."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robot_models.registry import load_hand
+from robot_models.surfaces import Cylinder
+from robot_models.surfaces.box import RoundedBox
+from robot_models.surfaces.sphere import Sphere
+from solvers.programs.qp import QuadraticProgram
+from solvers.programs.status import SolverOptions
+from solvers.subproblems.differential_ik import DifferentialIK, box_qp
+
+
+def _clarabel_box_qp(H: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    n = len(c)
+    qp = QuadraticProgram(n)
+    P = qp.p_block(0, 0, (n, n))
+    r = qp.rows(n)
+    box = qp.a_block(r, 0, (n, n))
+    qp.finalize()
+    qp.set_a(box, np.eye(n))
+    qp.set_p(P, H)
+    qp.q[:] = -c
+    qp.l[:], qp.u[:] = lo, hi
+    return qp.solve(SolverOptions(tolerance=1e-10)).x
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_box_qp_is_the_qp_optimum(seed: int) -> None:
+    """The active-set minimizer meets the KKT conditions and matches Clarabel's optimum."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 6))
+    A = rng.normal(size=(n + 1, n))
+    H = A.T @ A + 0.1 * np.eye(n)
+    c = 3 * rng.normal(size=n)
+    lo, hi = -rng.uniform(0.1, 1, n), rng.uniform(0.1, 1, n)
+    out = box_qp(H, c, lo, hi)
+    assert out is not None
+    x, y = out
+    assert np.all(x >= lo) and np.all(x <= hi)
+    np.testing.assert_allclose(c - H @ x, y, atol=1e-9)  # stationarity with the multipliers
+    assert np.all(y[np.isclose(x, lo)] <= 1e-9) and np.all(y[np.isclose(x, hi)] >= -1e-9)
+    np.testing.assert_allclose(x, _clarabel_box_qp(H, c, lo, hi), atol=1e-6)
+
+
+def test_ik_steps_with_active_limits_match_the_qp() -> None:
+    """An IK step whose unconstrained step leaves the box: the active-set step lowers the QP's
+    objective at least as far as Clarabel's (the damping leaves a nearly free null space)."""
+    rng = np.random.default_rng(3)
+    ik = DifferentialIK(4, 3)
+    used = 0
+    for _ in range(60):
+        J, e, q = 0.05 * rng.normal(size=(3, 4)), 0.01 * rng.normal(size=3), rng.uniform(-1, 1, 4)
+        lo, hi = -1.2 * np.ones(4), 1.2 * np.ones(4)
+        fast = ik.step(J, e, q, lo, hi, 0.2, 1e-8)
+        slow = ik.step(J, e, q, lo, hi, 0.2, 1e-8, closed_form=False)
+        H, c = J.T @ J + 1e-8 * np.eye(4), J.T @ e
+
+        def f(x: np.ndarray, H: np.ndarray = H, c: np.ndarray = c) -> float:
+            return float(0.5 * x @ H @ x - c @ x)
+
+        if fast.info.solver == "active-set":
+            used += 1
+            assert f(fast.x) <= f(slow.x) + 1e-10
+            assert np.linalg.norm(J @ (fast.x - slow.x)) < 1e-5
+    assert used > 10
+
+
+def test_batched_fingertips_match_pinocchio() -> None:
+    hand = load_hand("utah_mit")
+    rng = np.random.default_rng(0)
+    for name in hand.finger_names:
+        f = hand.finger(name)
+        Q = rng.uniform(f.lower, f.upper, size=(20, f.dof))
+        tips = f.batch_tips(Q)
+        for q, tip in zip(Q, tips, strict=True):
+            np.testing.assert_allclose(tip, f.fingertip(q), atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "surface",
+    [Cylinder(0.05, 0.2), Sphere(0.04), RoundedBox([0.03, 0.04, 0.05], 0.005)],
+    ids=["cylinder", "sphere", "box"],
+)
+def test_batched_signed_distances_match_the_closest_point(surface) -> None:
+    """Inside, outside, beyond the rim and caps: the closed forms equal signed_distance."""
+    rng = np.random.default_rng(1)
+    X = rng.uniform(-0.15, 0.15, size=(400, 3))
+    X[:50] *= 0.2  # some inside
+    d = surface.signed_distances(X)
+    np.testing.assert_allclose(d, [surface.signed_distance(x) for x in X], atol=1e-14)
+    assert (d < 0).any() and (d > 0).any()
