@@ -289,7 +289,7 @@ def render(req: PlanRequest, plan: Plan, title: str = "") -> bytes:
     cone = f"friction cone (\u03bc = {req.friction:g})" if coned else None
     _legend(fig, hand is not None, key, cone)
     fig.suptitle(title_of(title or plan.id, s), fontsize=11)
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    fig.subplots_adjust(left=0.07, right=0.985, top=0.85, bottom=0.17, wspace=0.18)  # fixed: fast
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, metadata={SUMMARY_KEY: json.dumps(s)})
     plt.close(fig)
