@@ -1,12 +1,12 @@
-"""schemathesis against the app's OpenAPI schema (seeded, bounded): no 5xx, every response
-conforms to the schema (status codes, content types, bodies)."""
+"""schemathesis against the app's OpenAPI schema (seeded, bounded): no 5xx but the
+documented 503 and 504 problems (a full queue, a broken store, a plan past its deadline on a
+slow machine), every response conforms to the schema (status codes, content types, bodies)."""
 
 from __future__ import annotations
 
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, given, settings
-from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import (
     content_type_conformance,
     response_schema_conformance,
@@ -16,8 +16,22 @@ from schemathesis.specs.openapi.checks import (
 from service.app import create_app
 from service.settings import Settings
 
+DOCUMENTED_5XX = (503, 504)
+
+
+@schemathesis.check
+def no_undocumented_server_error(ctx, response, case) -> None:
+    """A 5xx is a defect unless it is a documented 503/504 problem."""
+    content_type = str(response.headers.get("content-type", ""))
+    if response.status_code in DOCUMENTED_5XX and "application/problem+json" in content_type:
+        return None
+    if response.status_code >= 500:
+        raise AssertionError(f"{case.operation.label}: {response.status_code} {response.text}")
+    return None
+
+
 CHECKS = [
-    not_a_server_error,
+    no_undocumented_server_error,
     status_code_conformance,
     content_type_conformance,
     response_schema_conformance,
