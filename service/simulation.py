@@ -95,3 +95,14 @@ def run_simulation(
     opts = options or SimulationOptions()
     result = _result(req, plan, hand_commands, opts)
     return simulation_out(simulation_id(plan.id, opts), plan.id, result, opts)
+
+
+def with_simulation(
+    req: PlanRequest,
+    plan: Plan,
+    hand_commands: HandCommandOut | None,
+    options: SimulationOptions | None,
+) -> Plan:
+    """The plan with its simulation inside (the plan option ``simulate``)."""
+    sim = run_simulation(req, plan, hand_commands, options)
+    return plan.model_copy(update={"simulation": sim})

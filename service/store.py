@@ -39,6 +39,20 @@ CREATE TABLE IF NOT EXISTS jobs (
     failure TEXT
 )
 """
+# Simulations of stored plans (issue 13): one row each, keyed by an id derived from the plan
+# and the simulation's options; ``result`` is the Simulation JSON once done.
+SIMULATIONS_SCHEMA = """
+CREATE TABLE IF NOT EXISTS simulations (
+    id TEXT PRIMARY KEY,
+    plan_id TEXT NOT NULL,
+    state TEXT NOT NULL,
+    options TEXT NOT NULL,
+    result TEXT,
+    detail TEXT,
+    created REAL NOT NULL,
+    updated REAL NOT NULL
+)
+"""
 # Columns added since the first schema, with the SQL that fills them in an old file.
 MIGRATIONS = {
     "commands": (),
@@ -61,6 +75,16 @@ class JobRow:
     detail: str | None
     commands: str | None  # the hand's packets (JSON); None: not kept (an older plan)
     failure: FailureKind | None
+
+
+@dataclass(frozen=True)
+class SimulationRow:
+    id: str
+    plan_id: str
+    state: str  # running, done, failed
+    options: str
+    result: str | None
+    detail: str | None
 
 
 class StoreUnavailableError(Exception):
@@ -90,6 +114,7 @@ class Store:
                 self._db.execute("PRAGMA journal_mode=WAL")
                 self._db.execute("PRAGMA synchronous=NORMAL")
                 self._db.execute(SCHEMA)
+                self._db.execute(SIMULATIONS_SCHEMA)
                 self._migrate()
                 self._db.execute("BEGIN IMMEDIATE")  # takes the exclusive lock now
                 self._db.execute("COMMIT")
@@ -210,6 +235,44 @@ class Store:
                 job_id,
             ),
         )
+
+    # --- simulations ----------------------------------------------------------------------
+
+    def create_simulation(self, sim_id: str, plan_id: str, options: str) -> None:
+        now = time.time()
+        self._write(
+            "INSERT INTO simulations (id, plan_id, state, options, created, updated) VALUES "
+            "(?, ?, 'running', ?, ?, ?) ON CONFLICT(id) DO UPDATE SET state='running', "
+            "result=NULL, detail=NULL, updated=excluded.updated",
+            (sim_id, plan_id, options, now, now),
+        )
+
+    def set_simulation(
+        self, sim_id: str, state: str, result: str | None, detail: str | None = None
+    ) -> None:
+        self._write(
+            "UPDATE simulations SET state=?, result=?, detail=?, updated=? WHERE id=?",
+            (state, result, detail, time.time(), sim_id),
+        )
+
+    def _simulations(self, where: str, arg: str) -> list[SimulationRow]:
+        with self._lock:
+            try:
+                rows = self._db.execute(
+                    "SELECT id, plan_id, state, options, result, detail FROM simulations "
+                    f"WHERE {where}=? ORDER BY created",
+                    (arg,),
+                ).fetchall()
+            except sqlite3.Error as exc:
+                raise StoreUnavailableError(f"the plan store failed: {exc}") from None
+        return [SimulationRow(*r) for r in rows]
+
+    def get_simulation(self, sim_id: str) -> SimulationRow | None:
+        rows = self._simulations("id", sim_id)
+        return rows[0] if rows else None
+
+    def simulations_of(self, plan_id: str) -> list[SimulationRow]:
+        return self._simulations("plan_id", plan_id)
 
     def close(self) -> None:
         with self._lock:

@@ -1,0 +1,170 @@
+"""Hold rates: the grasp suite's plans (benchmarks/grasps.py) and the examples, executed by
+the Actuation agent in MuJoCo (docs/physics.md).
+
+    python benchmarks/holds.py [--seed 0] [--out DIR] [--quick] [--no-examples]
+                               [--cache-dir DIR --samples N]
+
+Each request is planned as ``grasp-society simulate`` does (``service.planning.plan_grasp``:
+the plan and its hand packets), then simulated once with the default protocol (open,
+approach, guarded close, squeeze, settle 0.5 s, a push of 10 m/s^2 times the mass along
+each of +-x, +-y, +-z for 1 s). One run gives both verdicts: **strict** (every push moves
+the object under 2 cm and turns it under 15 deg) and **DexGraspBench** (under 10 cm, any
+rotation). Prints and writes DIR/results.md and DIR/results.json: hold rates by hand, shape
+and finger count, the medians of simulated and wall time per plan, and per plan its status,
+the worst direction and why it failed.
+"""
+
+from __future__ import annotations
+
+import os
+
+for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmarks.grasps import HANDS, SHAPES, suite  # noqa: E402
+from robot_models.workspace import BuildParameters  # noqa: E402
+from schemas.plan import PlanRequest  # noqa: E402
+from service.examples import EXAMPLE_PLANS, examples_dir  # noqa: E402
+from service.planning import plan_grasp, plan_id  # noqa: E402
+from service.settings import get_settings  # noqa: E402
+from service.simulation import run_simulation  # noqa: E402
+
+
+def run_one(name: str, req: PlanRequest, cache: Path, params: BuildParameters) -> dict:
+    t0 = time.perf_counter()
+    planned = plan_grasp(req, plan_id(req.model_dump_json()), cache, params)
+    plan_s = time.perf_counter() - t0
+    sim = run_simulation(req, planned.plan, planned.hand_commands)
+    worst = max(sim.directions, key=lambda d: d.displacement, default=None)
+    return {
+        "name": name,
+        "hand": req.hand,
+        "fingers": len(req.fingers),
+        "shape": req.object.type,
+        "friction": req.friction,
+        "mass": req.object.mass,
+        "plan_status": planned.plan.status,
+        "plan_holds": planned.plan.forces.holds,
+        "status": sim.status,
+        "strict": sim.held_all,
+        "dexgraspbench": sim.held_all_dexgraspbench,
+        "failed_directions": [d.direction for d in sim.directions if not d.held],
+        "worst": None if worst is None else [worst.direction, worst.displacement, worst.rotation],
+        "settle_displacement": sim.settle_displacement,
+        "max_penetration": sim.max_penetration,
+        "max_contact_force": sim.max_contact_force,
+        "message": sim.message,
+        "simulated_s": sim.simulated_time,
+        "wall_s": sim.wall_time,
+        "plan_s": plan_s,
+    }
+
+
+def _rate(rows: list[dict], key: str) -> str:
+    return f"{100 * sum(bool(r[key]) for r in rows) / len(rows):.0f} %" if rows else "-"
+
+
+def _row(label: str, rows: list[dict]) -> str:
+    med = statistics.median(r["wall_s"] for r in rows)
+    planned = [r for r in rows if r["plan_holds"]]
+    return (
+        f"| {label} | {len(rows)} | {_rate(rows, 'strict')} | {_rate(rows, 'dexgraspbench')} "
+        f"| {len(planned)} | {_rate(planned, 'strict')} | {med:.2f} |"
+    )
+
+
+def markdown(rows: list[dict], examples: list[dict]) -> str:
+    out = [
+        "| group | plans | held, strict | held, DexGraspBench | plans whose grip holds "
+        "| of those held, strict | median wall [s] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    if rows:
+        out.append(_row("all", rows))
+        for key, values in (("hand", HANDS), ("shape", SHAPES), ("fingers", (3, 4))):
+            for v in values:
+                sub = [r for r in rows if r[key] == v]
+                if sub:
+                    out.append(_row(f"{key} {v}", sub))
+        sims = statistics.median(r["simulated_s"] for r in rows)
+        out.append(f"\nSimulated time per plan: median {sims:.2f} s.")
+        statuses: dict[str, int] = {}
+        for r in rows:
+            statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+        out.append("Outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())))
+        fails: dict[str, int] = {}
+        for r in rows:
+            for d in r["failed_directions"]:
+                fails[d] = fails.get(d, 0) + 1
+        if fails:
+            out.append(
+                "Pushes not held (plans): " + ", ".join(f"{k} {v}" for k, v in fails.items())
+            )
+    if examples:
+        out += [
+            "",
+            "| example | plan | simulation | failed pushes | wall [s] |",
+            "|---|---|---|---|---|",
+        ]
+        for r in examples:
+            failed = ", ".join(r["failed_directions"]) or "-"
+            out.append(
+                f"| {r['name']} | {r['plan_status']} | {r['status']} | {failed} "
+                f"| {r['wall_s']:.2f} |"
+            )
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=None, help="output folder (default: a new temp folder)")
+    ap.add_argument("--quick", action="store_true", help="the suite's quick subset")
+    ap.add_argument("--no-examples", action="store_true", help="the suite only")
+    ap.add_argument("--cache-dir", default=None, help="workspace models (default: settings)")
+    ap.add_argument("--samples", type=int, default=None, help="workspace samples per finger")
+    args = ap.parse_args(argv)
+    settings = get_settings()
+    cache = Path(args.cache_dir) if args.cache_dir else settings.cache_dir
+    params = BuildParameters(
+        resolution=settings.workspace_resolution,
+        samples=args.samples or settings.workspace_samples,
+    )
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="grasp-holds-"))
+    out.mkdir(parents=True, exist_ok=True)
+    rows, examples = [], []
+    requests = suite(args.seed, args.quick)
+    for k, (name, req) in enumerate(requests):
+        rows.append(run_one(name, req, cache, params))
+        r = rows[-1]
+        print(
+            f"[{k + 1}/{len(requests)}] {name}: {r['status']}, {r['wall_s']:.1f} s",
+            file=sys.stderr,
+            flush=True,
+        )
+    if not args.no_examples:
+        for name in EXAMPLE_PLANS:
+            doc = (examples_dir() / f"{name}.json").read_text()
+            examples.append(run_one(name, PlanRequest.model_validate_json(doc), cache, params))
+            print(f"{name}: {examples[-1]['status']}", file=sys.stderr, flush=True)
+    doc = {"seed": args.seed, "quick": args.quick, "rows": rows, "examples": examples}
+    (out / "results.json").write_text(json.dumps(doc, indent=2))
+    md = markdown(rows, examples)
+    (out / "results.md").write_text(md)
+    print(md)
+    print(out, file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
