@@ -274,7 +274,7 @@ def load_mesh(
     V = np.asarray(mesh.vertices, dtype=float) - centre
     F = np.asarray(mesh.faces, dtype=np.int64)
     try:
-        base = MeshSurface(V, F, name=name, single_body=bodies == 1)
+        base = MeshSurface(V, F, name=name)
     except ShapeError as exc:
         raise MeshError(str(exc)) from exc
     return LoadedMesh(V, F, kind, centre, volume, bodies, tuple(repairs), base)

@@ -124,3 +124,255 @@ def test_detection_ignores_the_name() -> None:
     obj = io.BytesIO(exported(trimesh.creation.box([0.05] * 3), "obj")).getvalue()
     assert detect_type(obj) == "obj"
     assert detect_type(exported(trimesh.creation.box([0.05] * 3), "stl")) == "stl"
+
+
+# --- the planner on meshes ------------------------------------------------------------------
+
+
+def fine_cylinder_stl(path: Path, radius: float = 0.0508, height: float = 0.2) -> Path:
+    """The paper's 4 in cylinder as a 128-section, 20-ring STL (metres)."""
+    from tests.test_mesh_surface import cylinder_mesh
+
+    s = cylinder_mesh(radius, height, 128, 20)
+    path.write_bytes(exported(trimesh.Trimesh(s.vertices, s.faces, process=False), "stl"))
+    return path
+
+
+def test_hand_clearance_of_a_mesh_matches_the_analytic_shape(utah, tmp_path) -> None:
+    """The hand's clearance from a tessellated cylinder (coal BVH) equals its clearance
+    from the analytic cylinder within the tessellation error; wholly inside a mesh box the
+    hand's clearance is negative (no triangle touched, the inside told by the mesh)."""
+    from robot_models.surfaces import Cylinder
+    from solvers.society.clearance import hand_clearance
+    from solvers.society.state import GraspState
+
+    mesh = load_mesh(fine_cylinder_stl(tmp_path / "cyl.stl").read_bytes()).surface()
+    clear = hand_clearance(utah)
+    q = {name: f.nominal for name, f in utah.fingers.items()}
+    for dx in (0.09, 0.12, 0.15):
+        T = np.eye(4)
+        T[:3, 3] = [dx, 0.0, 0.0]
+        a = clear.clearances(GraspState(Cylinder(), (), T, q))
+        m = clear.clearances(GraspState(mesh, (), T, q))
+        assert a.keys() == m.keys()
+        for group in a:
+            assert m[group] == pytest.approx(a[group], abs=5e-4), (dx, group)
+    box = load_mesh(exported(trimesh.creation.box([0.6, 0.6, 0.6]), "stl")).surface()
+    inside = clear.clearances(GraspState(box, (), np.eye(4), q))
+    assert max(inside.values()) < -0.05
+
+
+def test_object_only_migration_on_a_mesh_matches_the_cylinder(tmp_path) -> None:
+    """The paper's Fig. 4 (two sites, one migrating) on the tessellated cylinder ends with
+    the task error of the analytic cylinder's plan (contacts given by points)."""
+    from robot_models.object_registry import register_file
+    from schemas.plan import PlanRequest
+    from service.planning import run_plan
+
+    name = register_file(fine_cylinder_stl(tmp_path / "cyl4in.stl"), name="cyl4in")
+    r = 0.0508
+    doc = {
+        "hand": None,
+        "fingers": ["fixed", "migrating"],
+        "fixed_contacts": ["fixed"],
+        "task": {"stability": [1, 1, 1, 1, 1, 1]},
+        "friction": 0.5,
+        "initial": {
+            "contacts": {
+                "fixed": {"position": [r, 0.0, 0.0]},
+                "migrating": {"position": [r * np.cos(0.6), r * np.sin(0.6), 0.006]},
+            }
+        },
+    }
+    plans = {}
+    for label, obj in (
+        ("cylinder", {"type": "cylinder"}),
+        ("mesh", {"type": "mesh", "name": name}),
+    ):
+        plans[label] = run_plan(PlanRequest.model_validate({**doc, "object": obj}), None)
+    a, m = plans["cylinder"], plans["mesh"]
+    assert m.status == a.status
+    assert len(m.trajectory) > 1  # the migrating site moved
+    assert m.metrics.task_error == pytest.approx(a.metrics.task_error, rel=0.05, abs=1e-3)
+    p = np.array(m.contacts[1].position)  # the object at the origin: object frame
+    assert abs(np.hypot(p[0], p[1]) - r) < 1e-3  # still on the side
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data/meshes is not here")
+def test_the_utah_hand_grasps_a_real_milk_carton(workspace_cache, tmp_path) -> None:
+    """grasp-society plan --object milk.stl (robosuite, scale 0.9 in the request): force
+    closure, the hand clear of the carton, the carton's mass from its density."""
+    import json
+    import subprocess
+    import sys
+
+    cache, params = workspace_cache
+    request = {
+        "hand": "utah_mit",
+        "object": {"type": "mesh", "path": "x.stl", "scale": 0.9, "density": 400.0},
+        "fingers": ["thumb", "index", "middle", "ring"],
+        "friction": 0.5,
+    }
+    (tmp_path / "req.json").write_text(json.dumps(request))
+    env = {
+        **__import__("os").environ,
+        "GRASP_SOCIETY_CACHE_DIR": str(cache),
+        "GRASP_SOCIETY_WORKSPACE_SAMPLES": str(params.samples),
+    }
+    out = tmp_path / "plan.json"
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "service.cli",
+            "plan",
+            str(tmp_path / "req.json"),
+            "--object",
+            str(SHARED / "milk.stl"),
+            "--out",
+            str(out),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr
+    plan = json.loads(out.read_text())
+    assert plan["metrics"]["force_closure"], plan["status"]
+    assert plan["metrics"]["epsilon"] > 0
+    assert plan["forces"]["holds"]
+
+
+# --- the live server ------------------------------------------------------------------------
+
+
+def start_patiently(s, seconds: float = 300.0) -> None:
+    """tests.server.Server.start with a longer wait: on a loaded 2-core machine loading the
+    bundled models took over its minute."""
+    import subprocess
+    import sys
+    import time
+
+    import httpx
+
+    cmd = [sys.executable, "-m", "service.cli", "serve", "--port", str(s.port)]
+    s.proc = subprocess.Popen(
+        [*cmd, "--log-level", "warning"],
+        env=s.env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(s.url + "/healthz", timeout=1).status_code == 200:
+                return
+        except httpx.HTTPError:
+            time.sleep(0.2)
+    s.stop()
+    raise RuntimeError("the server did not start")
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    from tests.server import Server
+
+    d = tmp_path_factory.mktemp("mesh-server")
+    s = Server(d / "plans.sqlite3", d / "cache", 2**10)
+    s.env["GRASP_SOCIETY_UPLOADS_DIR"] = str(d / "uploads")
+    s.env["GRASP_SOCIETY_WARM_UP"] = "false"
+    start_patiently(s)
+    s.uploads = d / "uploads"  # type: ignore[attr-defined]
+    yield s
+    s.stop()
+
+
+def _upload(server, data: bytes, spec: str, filename: str = "thing.bin"):
+    import httpx
+
+    return httpx.post(
+        server.url + "/v1/models/objects",
+        files={"mesh": (filename, data, "application/octet-stream")},
+        data={"spec": spec},
+        timeout=60,
+    )
+
+
+def test_upload_plan_and_delete_a_mesh_over_http(server, tmp_path) -> None:
+    """POST a mesh (a PLY named .stl: told by content), GET it, plan on it by name, DELETE
+    it; the centre of mass and mass as loaded."""
+    import json
+
+    import httpx
+
+    box = offset_box()
+    r = _upload(
+        server,
+        exported(box, "ply"),
+        json.dumps({"name": "crate", "scale": 0.001, "density": 1000.0}),
+        "crate.stl",
+    )
+    assert r.status_code == 201, r.text
+    info = r.json()
+    assert info["file_type"] == "ply" and info["faces"] == 12
+    np.testing.assert_allclose(info["centre"], [0.1, 0.0, 0.02], atol=1e-9)
+    assert info["mass"] == pytest.approx(1000 * 0.04 * 0.06 * 0.08)
+    listed = httpx.get(server.url + "/v1/models/objects").json()
+    assert [o["name"] for o in listed] == ["crate"]
+    assert httpx.get(server.url + "/v1/models/objects/crate").json()["volume"] == info["volume"]
+    plan = {
+        "hand": None,
+        "object": {"type": "mesh", "name": "crate", "pose": {"position": [0.5, 0, 0.3]}},
+        "fingers": ["a", "b"],
+        "fixed_contacts": ["a"],
+        "task": {"stability": [1, 1, 1, 1, 1, 1]},
+        "initial": {
+            "contacts": {"a": {"position": [0.52, 0, 0.3]}, "b": {"position": [-0.02, 0.01, 0.01]}}
+        },
+        "options": {"max_iterations": 20},
+    }
+    p = httpx.post(server.url + "/v1/plans", json=plan, timeout=120)
+    assert p.status_code == 201, p.text
+    contact = np.array(p.json()["contacts"][0]["position"])
+    np.testing.assert_allclose(contact, [0.52, 0, 0.3], atol=1e-9)  # its centre at the pose
+    assert p.json()["metrics"]["wrench_rank"] <= 6
+    assert _upload(server, exported(box, "stl"), '{"name": "CRATE"}').status_code == 409
+    d = httpx.delete(server.url + "/v1/models/objects/crate")
+    assert d.status_code == 204
+    assert httpx.get(server.url + "/v1/models/objects/crate").status_code == 404
+    assert list((server.uploads / "objects").iterdir()) == []
+    plan["options"] = {"max_iterations": 21}  # a new request (the same one is the same plan)
+    gone = httpx.post(server.url + "/v1/plans", json=plan, timeout=60)
+    assert gone.status_code == 422 and "unknown object" in gone.json()["detail"]
+
+
+def test_bad_uploads_and_paths_are_problems(server) -> None:
+    """Not a mesh, an open mesh, a bad name, a path over HTTP: 422 problems that say why,
+    nothing stored."""
+    import httpx
+
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.05)
+    open_mesh = trimesh.Trimesh(sphere.vertices, sphere.faces[:-40], process=False)
+    cases = [
+        (b"solid nothing here", '{"name": "a"}', "not a mesh file"),
+        (exported(open_mesh, "stl"), '{"name": "b"}', "not closed"),
+        (exported(sphere, "stl"), '{"name": "../etc"}', "name"),
+        (exported(sphere, "stl"), '{"name": "c", "mass": 1, "density": 2}', "not both"),
+    ]
+    for data, spec, words in cases:
+        r = _upload(server, data, spec)
+        assert r.status_code == 422, r.text
+        assert r.headers["content-type"] == "application/problem+json"
+        assert words in r.text, r.text
+    r = _upload(server, exported(open_mesh, "stl"), '{"name": "b", "repair": "convex_hull"}')
+    assert r.status_code == 201 and r.json()["convex_hull"]
+    assert httpx.delete(server.url + "/v1/models/objects/b").status_code == 204
+    path_plan = {
+        "object": {"type": "mesh", "path": "/etc/passwd"},
+        "fingers": ["a", "b"],
+        "hand": None,
+    }
+    r = httpx.post(server.url + "/v1/plans", json=path_plan, timeout=60)
+    assert r.status_code == 422 and "command line" in r.json()["detail"], r.text

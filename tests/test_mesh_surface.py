@@ -11,7 +11,8 @@ import trimesh
 from robot_models.errors import ShapeError
 from robot_models.surfaces import Cylinder, Sphere
 from robot_models.surfaces.base import tangent_frame
-from robot_models.surfaces.mesh import MeshSurface, tangent_rates
+from robot_models.surfaces.mesh import MeshSurface
+from robot_models.surfaces.mesh_normals import tangent_rates
 
 R = 0.05  # [m]
 
@@ -34,13 +35,13 @@ def cylinder_mesh(radius: float, height: float, sections: int, rings: int) -> Me
         F.append([bottom, (i + 1) % sections, i])
         j = rings * sections
         F.append([top, j + i, j + (i + 1) % sections])
-    return MeshSurface(V, np.array(F), single_body=True)
+    return MeshSurface(V, np.array(F))
 
 
 @pytest.fixture(scope="module")
 def sphere_mesh() -> MeshSurface:
     m = trimesh.creation.icosphere(subdivisions=5, radius=R)  # 20480 faces
-    return MeshSurface(m.vertices, m.faces, single_body=True)
+    return MeshSurface(m.vertices, m.faces)
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +50,7 @@ def bumpy_mesh() -> MeshSurface:
     m = trimesh.creation.icosphere(subdivisions=4, radius=1.0)
     V = np.asarray(m.vertices)
     r = R * (1 + 0.2 * np.sin(3 * V[:, 0]) * np.cos(2 * V[:, 1] + V[:, 2]))
-    return MeshSurface(V * r[:, None], m.faces, single_body=True)
+    return MeshSurface(V * r[:, None], m.faces)
 
 
 def interior_points(surface: MeshSurface, count: int, seed: int) -> list[tuple[np.ndarray, int]]:

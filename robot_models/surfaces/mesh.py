@@ -28,77 +28,32 @@ from __future__ import annotations
 import coal
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from robot_models.arrays import Array, IntArray
 from robot_models.errors import ShapeError
-from robot_models.surfaces.base import POLE_COS, Surface, SurfacePoint
+from robot_models.surfaces.base import Surface, SurfacePoint
+from robot_models.surfaces.mesh_normals import corner_normals, tangent_rates
 
 MIN_FACES = 4
 CREASE = np.radians(45.0)  # [rad] faces further apart than this do not blend their normals
 
 
-def _unit(a: Array) -> Array:
-    out: Array = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    return out
-
-
-def _cross(a: Array, b: Array) -> Array:
-    """a x b of two 3-vectors (np.cross costs ~20 us a call; this ~1 us)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+def _bodies(n_vertices: int, F: IntArray, P: Array) -> list[tuple[IntArray, Array, Array]]:
+    """The mesh's connected pieces: each one's faces and bounding box (lo, hi)."""
+    edges = np.concatenate([F[:, [0, 1]], F[:, [1, 2]]])
+    graph = coo_matrix(
+        (np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n_vertices, n_vertices)
     )
-
-
-def tangent_rates(n: Array, rate: Array) -> tuple[Array, Array, Array, Array, Array]:
-    """``surfaces.base.tangent_frame`` (the same convention and formulas), with the normal's
-    rate along a tangent t given as ``rate @ t``: t1, t2, dn_ds, dt1_ds, dt2_ds."""
-    a = np.array([0.0, 0.0, 1.0]) if abs(n[2]) < POLE_COS else np.array([1.0, 0.0, 0.0])
-    na = float(n @ a)
-    Pa = a - n * na
-    norm = float(np.sqrt(Pa @ Pa))
-    t2 = Pa / norm
-    t1 = _cross(t2, n)
-    dn_ds = np.empty((2, 3))
-    dt1_ds = np.empty((2, 3))
-    dt2_ds = np.empty((2, 3))
-    for k, t in enumerate((t1, t2)):
-        dn = rate @ t
-        dPa = -(dn * na + n * float(dn @ a))
-        dt2 = (dPa - t2 * float(t2 @ dPa)) / norm
-        dn_ds[k] = dn
-        dt2_ds[k] = dt2
-        dt1_ds[k] = _cross(dt2, n) + _cross(t2, dn)
-    return t1, t2, dn_ds, dt1_ds, dt2_ds
-
-
-def corner_normals(V: Array, F: IntArray, crease: float) -> Array:
-    """(m, 3 corners, 3) the normal each face uses at each of its vertices: the
-    angle-weighted mean of the normals of the faces around that vertex that lie within
-    ``crease`` [rad] of this face's normal (smoothing across edges, not across creases)."""
-    P = V[F]  # (m, 3 corners, 3)
-    n_f = _unit(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]))
-    angle = np.empty(F.shape)
-    for k in range(3):
-        a = _unit(P[:, (k + 1) % 3] - P[:, k])
-        b = _unit(P[:, (k + 2) % 3] - P[:, k])
-        angle[:, k] = np.arccos(np.clip(np.einsum("ij,ij->i", a, b), -1.0, 1.0))
-    vertex = F.reshape(-1)
-    face = np.repeat(np.arange(len(F)), 3)
-    weight = angle.reshape(-1)
-    order = np.argsort(vertex, kind="stable")
-    counts = np.bincount(vertex, minlength=len(V))
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    size = counts[vertex[order]]  # the group size of each sorted corner
-    first = starts[vertex[order]]
-    me = np.repeat(np.arange(len(order)), size)  # each (corner, partner) pair, sorted order
-    block = np.repeat(np.cumsum(size) - size, size)
-    partner = first[me] + (np.arange(len(me)) - block)
-    fi, fj = face[order[me]], face[order[partner]]
-    near = np.einsum("ij,ij->i", n_f[fi], n_f[fj]) > np.cos(crease)
-    out = np.zeros((len(order), 3))
-    contribution = weight[order[partner[near]], None] * n_f[fj[near]]
-    np.add.at(out, order[me[near]], contribution)
-    return _unit(out).reshape(len(F), 3, 3)
+    _, labels = connected_components(graph, directed=False)
+    face_label = labels[F[:, 0]]
+    out = []
+    for label in np.unique(face_label):
+        faces = np.nonzero(face_label == label)[0]
+        corners = P[faces].reshape(-1, 3)
+        out.append((faces, corners.min(axis=0), corners.max(axis=0)))
+    return out
 
 
 class MeshSurface(Surface):
@@ -113,7 +68,6 @@ class MeshSurface(Surface):
         faces: ArrayLike,
         pose: ArrayLike | None = None,
         name: str = "",
-        single_body: bool = False,
         crease: float = CREASE,
     ) -> None:
         super().__init__(pose)
@@ -134,8 +88,11 @@ class MeshSurface(Surface):
             raise ShapeError("the mesh has fewer than 4 faces of non-zero area")
         F, cross, area2 = F[keep], cross[keep], area2[keep]
         P = V[F]
-        self.name, self.single_body = name, single_body
+        self.name = name
         self.vertices, self.faces = V, F
+        self._corners = [np.ascontiguousarray(P[:, k]) for k in range(3)]
+        self._bodies = _bodies(len(V), F, P)
+        self.single_body = len(self._bodies) == 1
         self.face_normals: Array = cross / area2[:, None]
         self.corner_normals = corner_normals(V, F, crease)
         self._radius = float(np.linalg.norm(V, axis=1).max())
@@ -163,6 +120,12 @@ class MeshSurface(Surface):
         return self._radius
 
     @property
+    def body_faces(self) -> list[IntArray]:
+        """The faces (indices into ``faces``) of each connected closed body: one convex
+        piece each in a V-HACD file, for a physics engine that collides convex geoms."""
+        return [faces for faces, _, _ in self._bodies]
+
+    @property
     def collision_geometry(self) -> coal.BVHModelOBBRSS:
         """The mesh as coal's BVH, object frame (for the hand's clearance)."""
         return self.bvh
@@ -176,12 +139,15 @@ class MeshSurface(Surface):
         )
         return np.array(self._res.getNearestPoint1()), int(self._res.b1), float(d)
 
-    def winding_number(self, x: ArrayLike) -> float:
-        """Generalized winding number of the object-frame point x (1 inside a closed body)."""
-        P = self.vertices[self.faces] - np.asarray(x, dtype=float)
-        a, b, c = P[:, 0], P[:, 1], P[:, 2]
-        la, lb, lc = (np.linalg.norm(v, axis=1) for v in (a, b, c))
-        det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    def winding_number(self, x: ArrayLike, faces: slice | IntArray | None = None) -> float:
+        """Generalized winding number of the object-frame point x (1 inside a closed body),
+        over all faces or the given ones."""
+        sel = slice(None) if faces is None else faces
+        xa = np.asarray(x, dtype=float)
+        a, b, c = (P[sel] - xa for P in self._corners)
+        la, lb, lc = (np.sqrt(np.einsum("ij,ij->i", v, v)) for v in (a, b, c))
+        bc = np.cross(b, c)
+        det = np.einsum("ij,ij->i", a, bc)
         den = (
             la * lb * lc
             + np.einsum("ij,ij->i", a, b) * lc
@@ -191,7 +157,13 @@ class MeshSurface(Surface):
         return float(np.arctan2(det, den).sum() / (2 * np.pi))
 
     def inside(self, x: ArrayLike) -> bool:
-        return self.winding_number(x) > 0.5
+        """Inside any closed body: its winding number, for the bodies whose bounding box
+        holds x."""
+        xa = np.asarray(x, dtype=float)
+        for faces, lo, hi in self._bodies:
+            if np.all(xa >= lo) and np.all(xa <= hi) and self.winding_number(xa, faces) > 0.5:
+                return True
+        return False
 
     def outside_near(self, x: Array, p: Array, face: int) -> bool:
         """Whether x lies outside, given its closest surface point p on ``face``: for one
