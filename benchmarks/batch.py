@@ -11,7 +11,10 @@ worker processes, Ray local mode with 2 actors), start-up cost, and the overhead
   from the run's start (Ray's ``init`` included) to the first result, less its plan time;
   **overhead / task** (one worker): 1 / (steady plans/s) less the mean plan time in the
   worker (pipe or Ray round trip, the driver's validation, journal and Parquet writes);
-  **plan**: the median plan time inside the worker.
+  **plan**: the median plan time inside the worker; **driver CPU / task**: the driving
+  process's CPU time over the run per task (input validation, dispatch, the Ray client,
+  journal and Parquet writes; not slowed by other load, it bounds how many tasks per second
+  one driver can feed a cluster).
 
     python benchmarks/batch.py [--quick] [--plans N]
 """
@@ -50,7 +53,7 @@ def _requests(kind: str, n: int) -> list[str]:
 
 def _run(path: Path, engine_of, config: RunnerConfig, workers: int) -> dict[str, float]:
     stamps: list[float] = []
-    t0 = time.monotonic()
+    t0, cpu0 = time.monotonic(), time.process_time()
 
     def progress(p) -> None:
         if p.finished:
@@ -58,6 +61,7 @@ def _run(path: Path, engine_of, config: RunnerConfig, workers: int) -> dict[str,
 
     with tempfile.TemporaryDirectory() as out:
         report = run_batch(path, Path(out), engine_of, config, progress=progress)
+        cpu = time.process_time() - cpu0
         seconds = [
             json.loads(line)["seconds"]
             for line in (Path(out) / "plans.jsonl").read_text().splitlines()
@@ -74,6 +78,7 @@ def _run(path: Path, engine_of, config: RunnerConfig, workers: int) -> dict[str,
         # the workers' time per task less the plan itself (after each worker's first)
         "overhead": workers / steady - statistics.mean(seconds[workers:]),
         "wall": stamps[-1] - t0,
+        "driver_cpu": cpu / n,
     }
 
 
@@ -102,7 +107,7 @@ def main() -> None:
         import ray
 
         t0 = time.monotonic()
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
         ray_init = time.monotonic() - t0
     with tempfile.TemporaryDirectory() as tmp:
         for kind, count in (("work", n), ("tiny", 4 * n)):
@@ -126,17 +131,18 @@ def main() -> None:
     print(f"{os.cpu_count()} CPUs, load average {load:.1f} at the end; ray.init {ray_init:.1f} s\n")
     print(
         "| work | engine | workers | plans | steady plans / s | start-up [s] | plan [ms] "
-        "| overhead / task [ms] |"
+        "| overhead / task [ms] | driver CPU / task [ms] |"
     )
-    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for kind, engine, w, r in rows:
         if "plans" not in r:
-            print(f"| {kind} | {engine} | {w} | | {r['steady']:.2f} | | | |")
+            print(f"| {kind} | {engine} | {w} | | {r['steady']:.2f} | | | | |")
             continue
         overhead = f"{1e3 * r['overhead']:.1f}" if w == 1 else "-"
         print(
             f"| {kind} | {engine} | {w} | {r['plans']} | {r['steady']:.2f} | "
-            f"{r['startup']:.1f} | {1e3 * r['plan_s']:.0f} | {overhead} |"
+            f"{r['startup']:.1f} | {1e3 * r['plan_s']:.0f} | {overhead} | "
+            f"{1e3 * r['driver_cpu']:.1f} |"
         )
     by = {(k, e, w): r for k, e, w, r in rows}
     ratio = by[("work", "local", 2)]["steady"] / by[("work", "local", 1)]["steady"]

@@ -17,7 +17,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from schemas.plan import PlanRequest
+from schemas.plan import Plan, PlanRequest
 from service.batch import BadLine, LocalEngine, RunnerConfig, read_results, read_tasks, run_batch
 from service.batch.inputs import expand
 from service.batch.summary import summarize
@@ -224,3 +224,32 @@ def test_local_and_ray_engines_give_the_plans_of_run_plan(tmp_path, config) -> N
     held = [d for d in b.values() if d["plan"]["forces"]["holds"]]
     assert sum(g.held for g in s.groups) == len(held)
     assert {g.hand for g in s.groups} == {"-", "utah_mit"}
+
+
+@pytest.mark.slow
+def test_simulate_records_physics_beside_each_plan_and_keeps_the_held(tmp_path, config) -> None:
+    """--simulate: each plan's journal line carries its simulation, the one
+    ``run_simulation`` gives in-process for that plan; results/ has a row for a plan exactly
+    when it held under every push."""
+    from dataclasses import replace
+
+    from service.simulation import plan_hand_commands, run_simulation
+
+    doc = _two_sites(0)
+    path = _write(tmp_path / "req.jsonl", [json.dumps(doc)])
+    sim_config = replace(config, simulate=True)
+    report = run_batch(path, tmp_path / "out", lambda: LocalEngine(sim_config, 1), sim_config)
+    assert report.planned == 1
+    (entry,) = _journal(tmp_path / "out").values()
+    req = PlanRequest.model_validate(doc)
+    plan = Plan.model_validate(entry["plan"])
+    here = run_simulation(req, plan, plan_hand_commands(plan))
+    got = entry["simulation"]
+    assert (got["status"], got["held_all"]) == (here.status, here.held_all)
+    assert [d["displacement"] for d in got["directions"]] == pytest.approx(
+        [d.displacement for d in here.directions], abs=1e-9
+    )
+    rows = read_results(tmp_path / "out").to_pylist()
+    assert entry["kept"] == here.held_all == (len(rows) == 1)
+    if rows:
+        assert rows[0]["simulation"] == here.status and rows[0]["sim_held"]

@@ -34,6 +34,8 @@ SCHEMA_FIELDS: tuple[tuple[str, str], ...] = (
     ("iterations", "int64"),
     ("solves", "int64"),
     ("grasp", "string"),
+    ("simulation", "string"),
+    ("sim_held", "bool"),
     ("hand_position", "list<double>"),
     ("hand_quaternion", "list<double>"),
     ("contacts", "list<double>"),
@@ -62,8 +64,17 @@ def grasp_key(req: PlanRequest, plan: Plan) -> str:
     return ";".join(sorted(cells))
 
 
-def row_of(req: PlanRequest, plan: Plan, line: int, index: int, seconds: float, worker: str):
-    """The row of one plan (a dict keyed by the SCHEMA_FIELDS names)."""
+def row_of(
+    req: PlanRequest,
+    plan: Plan,
+    line: int,
+    index: int,
+    seconds: float,
+    worker: str,
+    simulation: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The row of one plan (a dict keyed by the SCHEMA_FIELDS names); ``simulation``: its
+    wire Simulation (with ``--simulate``), whose status and ``held_all`` it records."""
     m, hp = plan.metrics, plan.hand_pose
     row: dict[str, Any] = {
         "plan_id": plan.id,
@@ -87,6 +98,8 @@ def row_of(req: PlanRequest, plan: Plan, line: int, index: int, seconds: float, 
         "iterations": plan.iterations,
         "solves": plan.solver.solves,
         "grasp": grasp_key(req, plan),
+        "simulation": None if simulation is None else simulation["status"],
+        "sim_held": None if simulation is None else simulation["held_all"],
         "hand_position": None if hp is None else list(hp.position),
         "hand_quaternion": None if hp is None else list(hp.quaternion),
         "contacts": [x for c in plan.contacts for x in c.position],

@@ -17,7 +17,7 @@ from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 
 from service.batch.inputs import Task
-from service.batch.runner import PLANNER_MODULES, Outcome, PlanRunner, RunnerConfig
+from service.batch.runner import Outcome, PlanRunner, RunnerConfig
 from service.errors import FailureKind
 
 READY = "ready"
@@ -67,7 +67,7 @@ class LocalEngine:
         # A fork server imports the planner once; each worker (and each replacement of a
         # worker killed at its deadline) is forked from it, warm and at once.
         self._ctx = mp.get_context("forkserver")
-        self._ctx.set_forkserver_preload(list(PLANNER_MODULES))
+        self._ctx.set_forkserver_preload(list(config.modules))
         self._count = 0
 
     def _start(self) -> _Slot:

@@ -113,7 +113,7 @@ class BatchOutput:
         done: set[str] = set()
         for doc in journal_lines(self.folder / "plans.jsonl", repair=True):
             pid = doc["plan_id"]
-            if pid not in done and pid not in have:
+            if pid not in done and pid not in have and doc.get("kept", True):
                 self._rows.append(self._row(doc))
                 if len(self._rows) >= FLUSH_ROWS:
                     self.flush()
@@ -125,7 +125,15 @@ class BatchOutput:
     def _row(doc: dict[str, Any]) -> dict[str, Any]:
         plan = Plan.model_validate(doc["plan"])
         req = PlanRequest.model_validate_json(doc["request"])
-        return row_of(req, plan, doc["line"], doc["index"], doc["seconds"], doc["worker"])
+        return row_of(
+            req,
+            plan,
+            doc["line"],
+            doc["index"],
+            doc["seconds"],
+            doc["worker"],
+            doc.get("simulation"),
+        )
 
     @staticmethod
     def _append(fh: Any, doc: dict[str, Any]) -> None:
@@ -157,10 +165,14 @@ class BatchOutput:
             "request": task.request_json,
             "plan": json.loads(outcome.plan),
         }
+        if outcome.simulation is not None:  # with --simulate only the held plans get rows
+            doc["simulation"] = sim = json.loads(outcome.simulation)
+            doc["kept"] = bool(sim["held_all"])
         self._append(self._plans, doc)
         self.done.add(task.plan_id)
         self.failed.pop(task.plan_id, None)
-        self._rows.append(self._row(doc))
+        if doc.get("kept", True):
+            self._rows.append(self._row(doc))
         if len(self._rows) >= FLUSH_ROWS or time.monotonic() - self._flushed > FLUSH_S:
             self.flush()
 

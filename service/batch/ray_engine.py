@@ -59,7 +59,7 @@ class RayEngine:
             kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
             try:
                 if address == "local":
-                    ray.init(num_cpus=workers, **kwargs)
+                    ray.init(address="local", num_cpus=workers, **kwargs)  # never another's
                 else:
                     ray.init(address=address, **kwargs)
             except (ConnectionError, RuntimeError, ValueError) as exc:

@@ -17,6 +17,7 @@ from service.batch.output import BatchOutput
 from service.batch.runner import Outcome, RunnerConfig
 
 DEADLINE_GRACE_S = 5.0  # [s] past a request's own options.deadline_s, its worker is killed
+SIMULATION_ALLOWANCE_S = 30.0  # [s] more with --simulate (a simulation's own time limit)
 
 
 class BadInputError(Exception):
@@ -116,7 +117,7 @@ def run_batch(
 ) -> BatchReport:
     """Plan every request of ``path`` not yet planned in ``out``; the report of this run.
     ``deadline_s`` is the hard limit per plan [s] (default: the request's own deadline plus
-    DEADLINE_GRACE_S)."""
+    DEADLINE_GRACE_S, and SIMULATION_ALLOWANCE_S with ``config.simulate``)."""
     t0 = time.monotonic()
     s = scan(path, strict)
     for b in s.bad:
@@ -141,7 +142,10 @@ def run_batch(
                     yield item
 
         def deadline_of(task: Task) -> float:
-            return deadline_s if deadline_s is not None else task.deadline_s + DEADLINE_GRACE_S
+            if deadline_s is not None:
+                return deadline_s
+            extra = SIMULATION_ALLOWANCE_S if config.simulate else 0.0
+            return task.deadline_s + DEADLINE_GRACE_S + extra
 
         if progress is not None:
             progress(state)

@@ -27,6 +27,7 @@ PLANNER_MODULES = (
     "service.worker",
     "solvers.society.conditioning_agent",
 )
+SIMULATION_MODULES = ("service.simulation",)  # MuJoCo: only for --simulate
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,11 @@ class RunnerConfig:
     samples: int
     resolution: float
     uploads_dir: str | None = None
+    simulate: bool = False  # also execute each plan in physics (the Actuation agent)
+
+    @property
+    def modules(self) -> tuple[str, ...]:
+        return PLANNER_MODULES + (SIMULATION_MODULES if self.simulate else ())
 
 
 @dataclass(frozen=True)
@@ -49,14 +55,20 @@ class Outcome:
     detail: str = ""
     seconds: float = 0.0  # [s] wall time in the worker
     worker: str = ""
+    simulation: str | None = None  # the wire Simulation, JSON (with ``simulate``)
 
 
 class PlanRunner:
     """Plans requests with models loaded once per worker process."""
 
     def __init__(self, config: RunnerConfig, worker: str = "") -> None:
+        import importlib
+
         from robot_models.registry import add_spec_dir
         from robot_models.workspace import BuildParameters
+
+        for name in config.modules:  # before the first task: no deadline pays for imports
+            importlib.import_module(name)
 
         if config.uploads_dir is not None:
             add_spec_dir(Path(config.uploads_dir))
@@ -77,8 +89,9 @@ class PlanRunner:
             self._workspaces[key] = model
         return model
 
-    def plan(self, plan_id: str, request_json: str) -> str:
-        """The plan's JSON (exactly what ``service.planning.run_plan`` gives)."""
+    def plan(self, plan_id: str, request_json: str) -> tuple[str, str | None]:
+        """The plan's JSON (exactly what ``service.planning.run_plan`` gives) and, with
+        ``simulate``, its simulation's (``service.simulation.run_simulation``)."""
         from robot_models.registry import load_hand
         from schemas.plan import PlanRequest
         from service.mappers.geometry import surface_of
@@ -92,7 +105,13 @@ class PlanRunner:
         workspaces = {} if hand is None else {f: self.workspace(hand.name, f) for f in req.fingers}
         problem = plan_problem_of(req, surface_of(req.object), hand, workspaces)
         result = conditioning_agent.plan(problem)
-        return arm_reach(req, plan_out(plan_id, req, result)).model_dump_json()
+        plan = arm_reach(req, plan_out(plan_id, req, result))
+        if not self.config.simulate:
+            return plan.model_dump_json(), None
+        from service.simulation import plan_hand_commands, run_simulation
+
+        sim = run_simulation(req, plan, plan_hand_commands(plan))
+        return plan.model_dump_json(), sim.model_dump_json()
 
     def run(self, plan_id: str, request_json: str) -> Outcome:
         """Plan one task; any exception is a failed Outcome, never raised."""
@@ -100,8 +119,9 @@ class PlanRunner:
 
         t0 = time.perf_counter()
         try:
-            text = self.plan(plan_id, request_json)
+            text, sim = self.plan(plan_id, request_json)
         except Exception as exc:
             f = failed(exc)
             return Outcome(plan_id, None, f.kind, f.detail, time.perf_counter() - t0, self.worker)
-        return Outcome(plan_id, text, None, "", time.perf_counter() - t0, self.worker)
+        seconds = time.perf_counter() - t0
+        return Outcome(plan_id, text, None, "", seconds, self.worker, sim)

@@ -1,6 +1,7 @@
 """A batch folder's dataset summary: per object and hand, how many plans, how many held
-(grip forces hold the object), how many distinct grasps held (by ``columns.grasp_key``),
-and the distribution of the held grasps' quality (Ferrari-Canny epsilon)."""
+(grip forces hold the object; with ``--simulate``, the physics held it under every push),
+how many distinct grasps held (by ``columns.grasp_key``), and the distribution of the held
+grasps' quality (Ferrari-Canny epsilon)."""
 
 from __future__ import annotations
 
@@ -48,7 +49,12 @@ def summarize(folder: Path) -> Summary:
         groups.setdefault((obj, hand or "-"), []).append(k)
     out = []
     for (obj, hand), rows in sorted(groups.items()):
-        held = [k for k in rows if table["holds"][k]]
+        # held: in physics when simulated (--simulate), else grip forces exist
+        held = [
+            k
+            for k in rows
+            if (table["holds"][k] if table["sim_held"][k] is None else table["sim_held"][k])
+        ]
         eps = np.array([table["epsilon"][k] for k in held], dtype=float)
         q = [float(v) for v in np.quantile(eps, [0, 0.5, 0.9, 1])] if held else [None] * 4
         out.append(

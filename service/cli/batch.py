@@ -38,7 +38,14 @@ def add(sub: Any) -> None:
         "--deadline",
         type=float,
         metavar="S",
-        help="kill a plan's worker past S seconds (default: the request's deadline_s + 5)",
+        help="kill a plan's worker past S seconds (default: the request's deadline_s + 5, + 30 "
+        "with --simulate)",
+    )
+    p.add_argument(
+        "--simulate",
+        action="store_true",
+        help="also execute each plan in physics (MuJoCo): results/ keeps only the plans that "
+        "held, plans.jsonl every plan with its simulation",
     )
     p.add_argument("--json", action="store_true", help="the report (or summary) as JSON")
     p.set_defaults(run=run)
@@ -95,7 +102,11 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"cannot read {path}: no such file")
     s = get_settings()
     config = RunnerConfig(
-        str(s.cache_dir), s.workspace_samples, s.workspace_resolution, str(uploads_folder(s))
+        str(s.cache_dir),
+        s.workspace_samples,
+        s.workspace_resolution,
+        str(uploads_folder(s)),
+        simulate=args.simulate,
     )
     try:
         report = run_batch(
