@@ -252,10 +252,10 @@ def test_a_mesh_collision_shape_keeps_the_clearance_of_its_primitive(tmp_path) -
         assert palm == pytest.approx(0.05, abs=1e-6), urdf
 
 
-def test_the_cli_plans_with_a_hand_from_files(server, folders, tmp_path) -> None:
+def test_the_cli_plans_with_a_hand_from_files(server, tmp_path, capsys) -> None:
     """plan --hand-urdf/--hand-spec/--package-dir plans allegro_sphere with example-robot-
     data's URDF (package:// meshes); a URDF with a DTD is bad input (exit 2)."""
-    spec_doc = allegro_spec("allegro_files")
+    spec_doc = allegro_spec("allegro_zip")  # the uploaded one's name, digest: its models
     spec_doc.pop("urdf")
     (tmp_path / "spec.json").write_text(json.dumps(spec_doc))
     doc = json.loads((examples_dir() / "allegro_sphere.json").read_text())
@@ -273,10 +273,10 @@ def test_the_cli_plans_with_a_hand_from_files(server, folders, tmp_path) -> None
     )
     assert r.returncode in (0, 1), r.stderr.decode()
     plan = json.loads(r.stdout)
-    assert plan["hand"] == "allegro_files" and plan["hand_pose"] is not None
+    assert plan["hand"] == "allegro_zip" and plan["hand_pose"] is not None
     bad = tmp_path / "dtd.urdf"
     bad.write_text('<!DOCTYPE r [<!ENTITY a "b">]>' + urdf.read_text().split("?>", 1)[-1])
-    r = subprocess.run(
-        [*base, "--hand-urdf", str(bad), *files], env=env, capture_output=True, timeout=120
-    )
-    assert r.returncode == 2 and b"DTD" in r.stderr, r.stderr.decode()
+    from service.cli import main  # refused before any planning: in this process
+
+    assert main([*base[3:], "--hand-urdf", str(bad), *files]) == 2
+    assert "DTD" in capsys.readouterr().err
