@@ -66,9 +66,10 @@ MAX_JOINTS = 64
 
 
 class WireModel(BaseModel):
-    """Base of every wire model: unknown fields are errors."""
+    """Base of every wire model: unknown fields are errors; a field's docstring is its
+    description in the schema (units in brackets, frames named)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True)
 
 
 class Pose(WireModel):
@@ -77,7 +78,9 @@ class Pose(WireModel):
     accepted)."""
 
     position: Position
+    """[m] the frame's origin in its parent frame (the world unless the field says)."""
     quaternion: UnitQuaternion = Field(default_factory=lambda: [0.0, 0.0, 0.0, 1.0])
+    """Unit quaternion [x, y, z, w] (ROS order): the rotation from the frame to its parent."""
 
     @field_validator("quaternion")
     @classmethod
@@ -89,6 +92,12 @@ class Pose(WireModel):
 
 
 class PoseOut(WireModel):
+    """A served pose T_parent_frame, three ways; the matrix is the exact one (the others are
+    computed from it)."""
+
     position: Vector3
+    """[m] the frame's origin in its parent frame (the field says which)."""
     quaternion: Quaternion
+    """Unit quaternion [x, y, z, w] (ROS order, w >= 0): the rotation to the parent frame."""
     matrix: Annotated[list[Finite], Field(min_length=16, max_length=16)]
+    """The 4x4 homogeneous transform T_parent_frame, row-major; translation in [m]."""

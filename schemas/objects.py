@@ -21,25 +21,34 @@ class ObjectBase(WireModel):
     carry its weight; its centre of mass is the shape's centre)."""
 
     pose: Pose = Field(default_factory=_origin)
+    """T_world_object: the object frame (the shape's centre and axes) in the world frame."""
     mass: Annotated[NonNegative, Field(le=1000)] | None = None
+    """[kg] the object's mass (the grip forces then carry its weight); unset: weightless."""
 
 
 class CylinderObject(ObjectBase):
     """A capped cylinder about its z axis; default the paper's 4 in diameter."""
 
     type: Literal["cylinder"] = "cylinder"
+    """The shape."""
     radius: Length = 0.0508
+    """[m]"""
     height: Length = 0.2
+    """[m] along the object's z axis, centred on its origin."""
 
 
 class SphereObject(ObjectBase):
     type: Literal["sphere"] = "sphere"
+    """The shape."""
     radius: Length
+    """[m]"""
 
 
 class EllipsoidObject(ObjectBase):
     type: Literal["ellipsoid"] = "ellipsoid"
+    """The shape."""
     semi_axes: Lengths3
+    """[m] along the object's x, y, z axes."""
 
 
 class BoxObject(ObjectBase):
@@ -47,8 +56,11 @@ class BoxObject(ObjectBase):
     smallest half extent."""
 
     type: Literal["box"] = "box"
+    """The shape."""
     half_extents: Lengths3
+    """[m] half the box's sides along the object's x, y, z axes."""
     edge_radius: Length
+    """[m] the radius of its rounded edges and corners."""
 
     @model_validator(mode="after")
     def _edge_fits(self) -> BoxObject:
@@ -72,11 +84,17 @@ class MeshObject(ObjectBase):
     hull (for an open mesh that cannot be closed)."""
 
     type: Literal["mesh"] = "mesh"
+    """The shape."""
     name: Name | None = None
+    """A stored mesh (POST /v1/models/objects)."""
     path: Annotated[str, Field(min_length=1, max_length=MAX_MESH_PATH)] | None = None
+    """A mesh file, relative to the request file (command line only)."""
     scale: Annotated[float, Field(gt=0, le=1e3, allow_inf_nan=False)] = 1.0
+    """Multiplies the mesh's coordinates to metres (after a stored mesh's own scale)."""
     density: Annotated[float, Field(gt=0, le=1e5, allow_inf_nan=False)] | None = None
+    """[kg/m^3] the mass is this times the volume (instead of mass)."""
     repair: Literal["close", "convex_hull"] = "close"
+    """An open mesh: close its holes where safe (else refused), or plan on its convex hull."""
 
     @model_validator(mode="after")
     def _one_source(self) -> MeshObject:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -15,6 +17,7 @@ from service.errors import InvalidRequestError
 from solvers.errors import SolversError
 
 MEDIA = "application/problem+json"
+PROBLEM_REF = "#/components/schemas/Problem"
 log = logging.getLogger(__name__)
 
 
@@ -53,16 +56,53 @@ def problem_response(
     return JSONResponse(body.model_dump(exclude_none=True), status_code=status, media_type=MEDIA)
 
 
+def json_position(doc: object, pos: int) -> tuple[int, int]:
+    """Line and column (both from 1) of character ``pos`` of a JSON text."""
+    text = doc.decode("utf-8", "replace") if isinstance(doc, bytes) else str(doc)
+    return text.count("\n", 0, pos) + 1, pos - (text.rfind("\n", 0, pos) + 1) + 1
+
+
+def _invalid_param(e: Mapping[str, Any], body: object) -> InvalidParam:
+    """One validation error; bad JSON says where (line, column) and what the parser saw."""
+    if e.get("type") == "json_invalid" and len(e["loc"]) == 2 and isinstance(e["loc"][1], int):
+        line, column = json_position(body, e["loc"][1])
+        why = (e.get("ctx") or {}).get("error", "invalid JSON")
+        return InvalidParam(
+            name="body", reason=f"invalid JSON at line {line}, column {column}: {why}"
+        )
+    return InvalidParam(
+        name=".".join(str(p) for p in e["loc"] if p != "body") or "body", reason=str(e["msg"])
+    )
+
+
+def _typed_openapi(app: FastAPI) -> None:
+    """Problem responses typed under application/problem+json (the media type they are
+    served with), so generated clients parse them; FastAPI puts a model's schema under
+    application/json."""
+    build = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema:
+            return app.openapi_schema
+        schema = build()
+        for path in schema.get("paths", {}).values():
+            for op in path.values():
+                for response in op.get("responses", {}).values() if isinstance(op, dict) else ():
+                    content = response.get("content", {})
+                    if MEDIA in content and not content[MEDIA].get("schema"):
+                        moved = content.pop("application/json", None)
+                        content[MEDIA] = moved or {"schema": {"$ref": PROBLEM_REF}}
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
+
+
 def install(app: FastAPI) -> None:
+    _typed_openapi(app)
+
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
-        invalid = [
-            InvalidParam(
-                name=".".join(str(p) for p in e["loc"] if p != "body") or "body",
-                reason=str(e["msg"]),
-            )
-            for e in exc.errors()
-        ]
+        invalid = [_invalid_param(e, exc.body) for e in exc.errors()]
         first = invalid[0] if invalid else None
         detail = f"{first.name}: {first.reason}" if first else "invalid request"
         return problem_response(

@@ -315,3 +315,44 @@ def test_an_end_effector_link_must_be_fixed_to_the_palm(server, link) -> None:
     doc = body("fig5_index_isotropic") | {"frames": {"end_effector_link": link}}
     r = httpx.post(server.url + "/v1/plans", json=doc, timeout=60)
     assert r.status_code == 422 and r.headers["content-type"] == "application/problem+json"
+
+
+def test_bad_json_says_line_and_column(server) -> None:
+    """A body that is not JSON: a 422 problem naming the line and column json reports."""
+    text = '{\n  "hand": "utah_mit",\n  "fingers": ["index"]\n  "friction": 0.5\n}'
+    with pytest.raises(json.JSONDecodeError) as err:
+        json.loads(text)
+    r = httpx.post(
+        server.url + "/v1/plans",
+        content=text,
+        headers={"Content-Type": "application/json"},
+        timeout=30,
+    )
+    assert r.status_code == 422 and r.headers["content-type"] == "application/problem+json"
+    where = f"line {err.value.lineno}, column {err.value.colno}"
+    assert where == "line 4, column 3" and where in r.json()["detail"]
+
+
+def test_an_accepted_plan_says_when_to_poll(server) -> None:
+    """202 (respond-async) carries Location and Retry-After; the job is then cancelled."""
+    doc = body("fig5_index_isotropic") | {"options": {"seed": 7}}
+    r = httpx.post(
+        server.url + "/v1/plans", json=doc, headers={"Prefer": "respond-async"}, timeout=60
+    )
+    assert r.status_code == 202, r.text
+    assert int(r.headers["retry-after"]) >= 1 and r.headers["location"].startswith("/v1/plans/")
+    httpx.delete(server.url + r.headers["location"], timeout=60)
+
+
+def test_the_documented_mount_is_the_default() -> None:
+    """docs/reference.md's hand_mount example (quaternion of -90 deg about y, 30 mm out) is
+    the default mount, and an unset frames field maps to the defaults."""
+    from schemas.frames import Frames
+    from service.mappers.grasp import mounting_of
+
+    s = 0.7071068
+    mount = {"position": [0, 0, 0.03], "quaternion": [0, -s, 0, s]}
+    m = Frames.model_validate({"hand_mount": mount})
+    np.testing.assert_allclose(mounting_of(m).T_flange_palm, DEFAULT_MOUNT, atol=1e-6)
+    np.testing.assert_array_equal(mounting_of(None).T_flange_palm, DEFAULT_MOUNT)
+    np.testing.assert_array_equal(mounting_of(None).T_world_base, np.eye(4))

@@ -126,7 +126,7 @@ def test_a_plan_that_cannot_hold_commands_no_force(server, fig5) -> None:
 def test_val2_program(server, fig5) -> None:
     """The example names no arm: the query asks for one (without it, no program: 409)."""
     params = {"format": "val2", "arm": "puma560"}
-    r = httpx.get(server.url + fig5.headers["location"] + "/commands", params=params)
+    r = httpx.get(server.url + fig5.headers["location"] + "/commands", params=params, timeout=60)
     assert r.status_code == 200 and r.headers["content-type"].startswith("text/plain")
     text = r.text
     assert text.startswith(".PROGRAM") and "SET grasp = TRANS(" in text and "MOVES grasp" in text
@@ -221,8 +221,11 @@ def test_restart_keeps_the_plan(server, fig5, tmp_path) -> None:
 
 def test_generated_client_plans_and_reads_commands(server, tmp_path) -> None:
     """openapi-python-client generates a client from the served schema; its methods plan a
-    grasp and read its command packets."""
+    grasp and read its command packets; problems parse as Problem (422, 409) and the figure
+    as a File (the generator is told image/png is binary)."""
     out = tmp_path / "client"
+    config = tmp_path / "config.yaml"
+    config.write_text("content_type_overrides:\n  image/png: application/octet-stream\n")
     res = subprocess.run(
         [
             sys.executable,
@@ -235,6 +238,8 @@ def test_generated_client_plans_and_reads_commands(server, tmp_path) -> None:
             str(out),
             "--meta",
             "none",
+            "--config",
+            str(config),
         ],
         capture_output=True,
         text=True,
@@ -245,19 +250,31 @@ def test_generated_client_plans_and_reads_commands(server, tmp_path) -> None:
 import json, sys
 sys.path.insert(0, {str(out.parent)!r})
 from client.client import Client
-from client.api.plans import create_plan, get_plan_commands
+from client.api.plans import create_plan, get_plan_commands, get_plan_figure, get_plan_grasp
 from client.models import PlanRequest
 c = Client(base_url={server.url!r}, timeout=120)
-req = PlanRequest.from_dict(json.load(open({str(EX / "fig4_two_sites.json")!r})))
+doc = json.load(open({str(EX / "fig4_two_sites.json")!r}))
+req = PlanRequest.from_dict(doc)
 plan = create_plan.sync(client=c, body=req)
 cmds = get_plan_commands.sync_detailed(plan.id, client=c)
 print(plan.status, plan.metrics.wrench_rank, cmds.status_code)
+bad = create_plan.sync(client=c, body=PlanRequest.from_dict(doc | {{"friction": -1}}))
+print(type(bad).__name__, bad.status, bad.invalid_params[0].name)
+none = get_plan_grasp.sync(plan.id, client=c)  # no hand: no grasp
+print(type(none).__name__, none.status)
+png = get_plan_figure.sync(plan.id, client=c)
+print(type(png).__name__, png.payload.read(8) == b"\\x89PNG\\r\\n\\x1a\\n")
 """
     res = subprocess.run(
         [sys.executable, "-c", script], capture_output=True, text=True, timeout=300
     )
     assert res.returncode == 0, res.stderr
-    assert res.stdout.split() == ["best_effort", "5", "200"]
+    assert res.stdout.split() == [
+        *["best_effort", "5", "200"],
+        *["Problem", "422", "friction"],
+        *["Problem", "409"],
+        *["File", "True"],
+    ]
 
 
 def test_api_key_guards_the_routes_that_write(tmp_path, workspace_cache) -> None:

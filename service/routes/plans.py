@@ -54,11 +54,22 @@ def _job(row: JobRow) -> Job:
     return Job(id=row.id, state=state, location=_location(row.id), detail=row.detail)
 
 
+POLL_AFTER_S = 1  # [s] the Retry-After of a 202: when to poll the job again
+
+
 def _accepted(row: JobRow) -> JSONResponse:
-    """202: the job to poll."""
+    """202: the job to poll (Location), and when (Retry-After)."""
     return JSONResponse(
-        _job(row).model_dump(), status_code=202, headers={"Location": _location(row.id)}
+        _job(row).model_dump(),
+        status_code=202,
+        headers={"Location": _location(row.id), "Retry-After": str(POLL_AFTER_S)},
     )
+
+
+ACCEPTED_HEADERS = {
+    "Location": {"schema": {"type": "string"}, "description": "the plan's URL, to poll"},
+    "Retry-After": {"schema": {"type": "integer"}, "description": "[s] poll again after"},
+}
 
 
 def _created(plan_id: str, plan_json: str) -> Response:
@@ -85,7 +96,11 @@ def _failure(row: JobRow) -> ProblemError:
     dependencies=[WriteAccess],
     responses={
         201: {"model": Plan, "description": "the plan (Location: its URL)"},
-        202: {"model": Job, "description": "a job to poll (respond-async)"},
+        202: {
+            "model": Job,
+            "description": "a job to poll (respond-async)",
+            "headers": ACCEPTED_HEADERS,
+        },
         **PLAN_FAILED,
     },
 )
@@ -122,7 +137,7 @@ async def create_plan(
     operation_id="get_plan",
     responses={
         200: {"model": Plan, "description": "the plan"},
-        202: {"model": Job, "description": "still queued or running"},
+        202: {"model": Job, "description": "still queued or running", "headers": ACCEPTED_HEADERS},
         **PLAN_FAILED,
     },
 )
@@ -234,7 +249,12 @@ def _figure(plan_json: str, request_json: str, plan_id: str) -> bytes:
 @router.get(
     "/{plan_id}/figure.png",
     operation_id="get_plan_figure",
-    responses={200: {"content": {"image/png": {}}, "description": "the figure"}},
+    responses={
+        200: {
+            "content": {"image/png": {"schema": {"type": "string", "format": "binary"}}},
+            "description": "the figure",
+        }
+    },
     response_class=Response,
 )
 async def get_plan_figure(plan_id: str, store: StoreDep, models: ModelPoolDep) -> Response:
