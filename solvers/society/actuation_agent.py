@@ -111,13 +111,14 @@ def simulate(
         return SimulationResult("error", "no finger packets to execute", **base)  # type: ignore[arg-type]
     try:
         plans = [finger_plan(hand, c, o.preshape_clearance) for c in commands]
-        tips = {f: (hand.finger(f).spec.tip_frame, "") for f in hand.finger_names}
+        tips = {f: hand.finger(f).spec.tip_frame for f in hand.finger_names}
         fj = {f: hand.finger(f).joint_names for f in hand.finger_names}
         scene = hand_scene(
             hand.urdf_xml,
             hand.spec.palm_frame,
             tips,
             fj,
+            plans,
             surface,
             m,
             friction,
@@ -177,7 +178,7 @@ def simulate_fingertips(
         x_cmd = c if f is None else c + np.linalg.solve(K, f)
         plans.append(FingerPlan(name, c, -radius * n, K, x_cmd, pre, np.zeros(3), np.zeros(3), f))
     try:
-        scene = fingertip_scene(centres, radius, surface, m, friction, g, o)
+        scene = fingertip_scene(centres, radius, plans, surface, m, friction, g, o)
     except (SceneError, ValueError) as exc:
         return SimulationResult("error", str(exc), mass=m, friction=float(friction))
     return run(scene, plans, np.eye(4), o)

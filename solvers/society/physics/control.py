@@ -1,11 +1,18 @@
 """The fingers' controller: per finger, joint torques tau = J' K (x_t - x) about a target
-x_t in the palm frame (the packet's x_cmd once the squeeze is on), plus a weak joint posture
-term in the null space of J (fingers with more joints than the 3 the point controls), on
-top of MuJoCo's gravity compensation of every hand body and the joints' passive damping.
+x_t in the palm frame (the packet's x_cmd once the squeeze is on), on top of MuJoCo's
+gravity compensation of every hand body and the joints' passive damping.
 
-x is the finger's contact point: the fingertip-sphere centre plus the palm-frame offset
-from the planned centre to the planned contact (so x = contact at the planned joints, and
-K (x_cmd - x) is the packet's force there).
+K (x_t - x) is built in MuJoCo itself, so the physics runs without Python in its loop: K is
+symmetric positive definite, K = sum_i k_i e_i e_i' over its eigenvectors e_i; per finger a
+site on the palm holds the frame (e_1, e_2, e_3), and three actuators with a site
+transmission from that reference site to the fingertip site apply k_i (ctrl_i - e_i'x)
+along e_i (MuJoCo's own J' for the moment arms). ctrl_i = e_i' x_t.
+
+x is the finger's contact point: the fingertip-sphere centre plus a palm-frame offset (the
+fingertip radius along the inward normal: the point that touches). A finger with more joints
+than the 3 the point controls also gets a weak posture torque toward the planned joints in
+the null space of J (updated between control steps); fingers without a contact site keep
+their planned joints with joint position actuators.
 """
 
 from __future__ import annotations
@@ -16,10 +23,12 @@ import mujoco
 import numpy as np
 
 from robot_models.arrays import Array
-from solvers.society.physics.scene import FingerHandle, Scene
+from solvers.society.physics.objects import quaternion_wxyz
 
 POSTURE_GAIN = 0.05  # [N m / rad] null-space pull toward the reference joints
-HOLD_GAIN = 0.5  # [N m / rad] joint PD of the fingers without a contact site
+HOLD_GAIN = 0.5  # [N m / rad] joint position actuators of the fingers without a site
+REF_SITE = "{}_stiffness_frame"
+TIP_SITE = "{}_tip_site"
 
 
 @dataclass(frozen=True)
@@ -28,7 +37,7 @@ class FingerPlan:
 
     name: str
     contact: Array  # the planned contact site
-    offset: Array  # planned contact - planned fingertip centre
+    offset: Array  # contact point - fingertip centre (the tip radius along -n)
     stiffness: Array  # K (3, 3) [N/m]
     x_cmd: Array  # K (x_cmd - contact) = commanded force
     preshape: Array  # the contact point of the open hand (pre-grasp)
@@ -37,40 +46,84 @@ class FingerPlan:
     force: Array | None  # the commanded force [N]; None: stiffness only
 
 
-def contact_point(scene: Scene, h: FingerHandle, plan: FingerPlan, T_world_palm: Array) -> Array:
-    """The finger's contact point x in the palm frame."""
-    R, p = T_world_palm[:3, :3], T_world_palm[:3, 3]
-    centre = R.T @ (scene.data.site_xpos[h.site] - p)
-    return np.asarray(centre + plan.offset)
+def _eigenframe(K: Array) -> tuple[Array, Array]:
+    """Stiffnesses k_i and a right-handed frame E = [e_1 e_2 e_3] with K = E diag(k) E'."""
+    k, E = np.linalg.eigh(0.5 * (K + K.T))
+    if np.linalg.det(E) < 0:
+        E[:, 2] = -E[:, 2]
+    if not np.all(k > 0):
+        raise ValueError("a packet's stiffness must be positive definite")
+    return k, E
+
+
+def add_actuators(
+    spec: mujoco.MjSpec,
+    palm: mujoco.MjsBody,
+    plans: list[FingerPlan],
+    holds: dict[str, tuple[str, ...]],
+) -> None:
+    """The stiffness actuators of every planned finger (reference sites on ``palm``, at the
+    palm frame's origin) and position actuators for the joints of the ``holds`` fingers."""
+    for p in plans:
+        k, E = _eigenframe(np.asarray(p.stiffness, float))
+        palm.add_site(name=REF_SITE.format(p.name), pos=[0, 0, 0], quat=quaternion_wxyz(E))
+        for i in range(3):
+            gear = [0.0] * 6
+            gear[i] = 1.0
+            a = spec.add_actuator(
+                name=f"{p.name}_k{i}",
+                trntype=mujoco.mjtTrn.mjTRN_SITE,
+                target=TIP_SITE.format(p.name),
+                refsite=REF_SITE.format(p.name),
+                gear=gear,
+            )
+            a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+            a.gainprm = [float(k[i])] + [0.0] * 9
+            a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            a.biasprm = [0.0, -float(k[i])] + [0.0] * 8
+    for name, joints in holds.items():
+        for j in joints:
+            a = spec.add_actuator(
+                name=f"{name}_{j}_hold", trntype=mujoco.mjtTrn.mjTRN_JOINT, target=j
+            )
+            a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+            a.gainprm = [HOLD_GAIN] + [0.0] * 9
+            a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            a.biasprm = [0.0, -HOLD_GAIN] + [0.0] * 8
 
 
 class FingerController:
-    """Writes each finger's torques into ``qfrc_applied`` from its palm-frame target."""
+    """Sets each finger's actuator controls from its palm-frame target, and the posture
+    torques in ``qfrc_applied``."""
 
     def __init__(
-        self, scene: Scene, plans: dict[str, FingerPlan], holds: dict[str, Array] | None = None
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        fingers: dict[str, tuple[Array, Array, int]],  # name -> (dofs, qpos, site)
+        plans: dict[str, FingerPlan],
+        holds: dict[str, Array] | None = None,
     ) -> None:
-        self.scene = scene
-        self.plans = plans
-        self.holds = holds or {}  # idle finger -> joints it keeps
-        self._jac = np.zeros((3, scene.model.nv))
+        self.m, self.d, self.fingers, self.plans = model, data, fingers, plans
+        self._jac = np.zeros((3, model.nv))
+        self._adr: dict[str, int] = {}
+        self._E: dict[str, Array] = {}
+        for name, p in plans.items():
+            self._adr[name] = int(model.actuator(f"{name}_k0").id)
+            self._E[name] = _eigenframe(np.asarray(p.stiffness, float))[1]
+        for name, q in (holds or {}).items():
+            for adr, value in zip(fingers[name][1], q, strict=True):
+                jid = int(np.flatnonzero(model.jnt_qposadr == adr)[0])
+                data.ctrl[int(model.actuator(f"{name}_{model.joint(jid).name}_hold").id)] = value
 
-    def apply(
-        self, T_world_palm: Array, targets: dict[str, Array], posture: dict[str, Array]
-    ) -> None:
-        m, d = self.scene.model, self.scene.data
-        R, p = T_world_palm[:3, :3], T_world_palm[:3, 3]
+    def apply(self, targets: dict[str, Array], posture: dict[str, Array]) -> None:
+        d = self.d
         for name, plan in self.plans.items():
-            h = self.scene.fingers[name]
-            mujoco.mj_jacSite(m, d, self._jac, None, h.site)
-            J = self._jac[:, h.dofs]  # world-frame Jacobian of the contact point
-            x = d.site_xpos[h.site] + R @ plan.offset
-            e = R @ targets[name] + p - x  # x_t - x, world frame
-            tau = J.T @ (R @ (plan.stiffness @ (R.T @ e)))
-            if J.shape[1] > 3:  # (I - J' (J J')^-1 J) acting on the posture torque
-                t0 = POSTURE_GAIN * (posture[name] - d.qpos[h.qpos])
-                tau += t0 - J.T @ np.linalg.solve(J @ J.T, J @ t0)
-            d.qfrc_applied[h.dofs] = tau
-        for name, q_ref in self.holds.items():
-            h = self.scene.fingers[name]
-            d.qfrc_applied[h.dofs] = HOLD_GAIN * (q_ref - d.qpos[h.qpos])
+            a = self._adr[name]
+            d.ctrl[a : a + 3] = self._E[name].T @ (targets[name] - plan.offset)
+            dofs, qpos, site = self.fingers[name]
+            if len(dofs) > 3:  # (I - J' (J J')^-1 J) acting on the posture torque
+                mujoco.mj_jacSite(self.m, d, self._jac, None, site)
+                J = self._jac[:, dofs]
+                t0 = POSTURE_GAIN * (posture[name] - d.qpos[qpos])
+                d.qfrc_applied[dofs] = t0 - J.T @ np.linalg.solve(J @ J.T, J @ t0)

@@ -20,7 +20,7 @@ import numpy as np
 
 from robot_models.arrays import Array
 from solvers.society.physics.control import FingerPlan
-from solvers.society.physics.runner import SAMPLE, Runner, StopSimulation, rotation_angle
+from solvers.society.physics.runner import HOLD_CHUNK, Runner, StopSimulation, rotation_angle
 from solvers.society.physics.scene import Scene
 from solvers.society.physics.types import (
     DEXGRASPBENCH_DISPLACEMENT,
@@ -128,7 +128,8 @@ class Sequence:
 
     def release_and_settle(self) -> tuple[Array, Array]:
         self.s.data.eq_active[self.s.weld] = 0
-        self.r.step(_steps(self.o.settle_time, self.o.timestep), lambda i: self.cmd, self.q_ref)
+        n = _steps(self.o.settle_time, self.o.timestep)
+        self.r.step(n, lambda i: self.cmd, self.q_ref, chunk=HOLD_CHUNK)
         p, q = self.r.object_pose()
         self.settle = (float(np.linalg.norm(p - self.pose0[0])), rotation_angle(q, self.pose0[1]))
         return p, q
@@ -145,14 +146,14 @@ class Sequence:
         r.penetration, r.force = 0.0, 0.0
 
         def track() -> bool:
-            if r.steps % SAMPLE == 0:
-                p, q = r.object_pose()
-                worst[0] = max(worst[0], float(np.linalg.norm(p - p_s)))
-                worst[1] = max(worst[1], rotation_angle(q, q_s))
+            p, q = r.object_pose()
+            worst[0] = max(worst[0], float(np.linalg.norm(p - p_s)))
+            worst[1] = max(worst[1], rotation_angle(q, q_s))
             return False
 
         try:
-            r.step(_steps(o.push_time, o.timestep), lambda i: self.cmd, self.q_ref, after=track)
+            n = _steps(o.push_time, o.timestep)
+            r.step(n, lambda i: self.cmd, self.q_ref, after=track, chunk=HOLD_CHUNK)
         finally:
             d.xfrc_applied[self.s.object_body, :3] = 0.0
         rot_ok = o.max_rotation is None or worst[1] <= o.max_rotation

@@ -13,11 +13,13 @@ import mujoco
 import numpy as np
 
 from robot_models.arrays import Array
-from solvers.society.physics.control import FingerController, FingerPlan, contact_point
+from solvers.society.physics.control import FingerController, FingerPlan
 from solvers.society.physics.scene import Scene
 from solvers.society.physics.types import SimulationOptions, SimulationStatus
 
-SAMPLE = 5  # penetration, contact force and the object's motion are sampled every 5 steps
+CHUNK = 2  # steps between control updates while targets move (approach, close, squeeze)
+HOLD_CHUNK = 5  # steps between them while the targets stand still (settle, pushes)
+CHECK = 50  # steps between the stability and wall-time checks
 
 
 class StopSimulation(Exception):  # noqa: N818 (a stop, not an error)
@@ -42,7 +44,8 @@ class Runner:
     ):
         self.s, self.o = scene, options
         self.plans = {p.name: p for p in plans}
-        self.ctrl = FingerController(scene, self.plans, holds)
+        handles = {n: (f.dofs, f.qpos, f.site) for n, f in scene.fingers.items()}
+        self.ctrl = FingerController(scene.model, scene.data, handles, self.plans, holds)
         self.deadline = time.perf_counter() + options.wall_time_limit
         self.steps = 0
         ng = scene.model.ngeom
@@ -93,32 +96,43 @@ class Runner:
         posture: dict[str, Array],
         palm: Callable[[int], Array] | None = None,
         after: Callable[[], bool] | None = None,
+        chunk: int = CHUNK,
     ) -> None:
+        """``n`` steps, the controls (targets at the step index, the palm pose) updated
+        every ``chunk`` steps; ``after`` (called then too) returning True ends it early."""
         m, d = self.s.model, self.s.data
-        for i in range(n):
+        i = 0
+        while i < n:
             if palm is not None:
                 self.T = palm(i)
                 self.s.set_palm_pose(self.T)
-            self.ctrl.apply(self.T, targets(i), posture)
-            mujoco.mj_step(m, d)
-            self.steps += 1
-            if self.steps % SAMPLE == 0:
-                self._measure()
-            if self.steps % 50 == 0:
-                if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-                    raise StopSimulation("unstable", "the simulation diverged (NaN state)")
-                if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-                    raise StopSimulation("unstable", "MuJoCo reported bad accelerations")
-                if time.perf_counter() > self.deadline:
-                    raise StopSimulation(
-                        "time_limit", f"wall-time limit {self.o.wall_time_limit} s"
-                    )
+            self.ctrl.apply(targets(i), posture)
+            k = min(chunk, n - i)
+            before = self.steps
+            mujoco.mj_step(m, d, k)
+            i += k
+            self.steps += k
+            self._measure()
+            if self.steps // CHECK != before // CHECK:
+                self._check()
             if after is not None and after():
                 return
 
+    def _check(self) -> None:
+        d = self.s.data
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            raise StopSimulation("unstable", "the simulation diverged (NaN state)")
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            raise StopSimulation("unstable", "MuJoCo reported bad accelerations")
+        if time.perf_counter() > self.deadline:
+            limit = self.o.wall_time_limit
+            raise StopSimulation("time_limit", f"the wall-time limit of {limit} s")
+
     def x(self, name: str) -> Array:
-        p = self.plans[name]
-        return contact_point(self.s, self.s.fingers[name], p, self.T)
+        """The finger's contact point in the palm frame."""
+        R, p = self.T[:3, :3], self.T[:3, 3]
+        centre = R.T @ (self.s.data.site_xpos[self.s.fingers[name].site] - p)
+        return np.asarray(centre + self.plans[name].offset)
 
     def object_pose(self) -> tuple[Array, Array]:
         b = self.s.object_body

@@ -17,6 +17,7 @@ import numpy as np
 
 from robot_models.arrays import Array
 from robot_models.surfaces.base import Surface
+from solvers.society.physics.control import TIP_SITE, FingerPlan, add_actuators
 from solvers.society.physics.objects import OBJECT_BODY, SceneError, add_object, quaternion_wxyz
 from solvers.society.physics.types import SimulationOptions
 
@@ -26,7 +27,6 @@ TIP_DAMPING = 4.0  # [N s / m] on fingertip slides: about critical for 400 N/m a
 # Frictional to normal impedance of elliptic cones: 1 (the default) lets a held object creep
 # under a steady tangential load; 10 is what MuJoCo advises for grasping.
 IMPRATIO = 10.0
-TIP_SITE = "{}_tip_site"
 
 
 @dataclass
@@ -173,8 +173,9 @@ def _prepare_urdf(urdf_xml: str, mesh_dir: Path | None) -> str:
 def hand_scene(
     urdf_xml: str,
     palm_frame: str,
-    fingers: dict[str, tuple[str, str]],  # name -> (tip frame, ...)
+    tips: dict[str, str],  # finger -> tip frame (a URDF link)
     finger_joints: dict[str, tuple[str, ...]],
+    plans: list[FingerPlan],
     surface: Surface,
     mass: float,
     friction: float,
@@ -182,7 +183,8 @@ def hand_scene(
     options: SimulationOptions,
     mesh_dir: Path | None = None,
 ) -> Scene:
-    """The hand of ``urdf_xml`` (root on a mocap body) and the object, compiled."""
+    """The hand of ``urdf_xml`` (root on a mocap body) with the stiffness actuators of the
+    ``plans``' fingers (the others keep their joints), and the object, compiled."""
     try:
         spec = mujoco.MjSpec.from_string(_prepare_urdf(urdf_xml, mesh_dir))
     except ValueError as exc:
@@ -197,11 +199,17 @@ def hand_scene(
     for joint in spec.joints:
         _damp(joint, JOINT_DAMPING, JOINT_ARMATURE)
     _no_self_collision(spec)
-    for name, (tip, _) in fingers.items():
+    for name, tip in tips.items():
         body = spec.body(tip)
         if body is None:
             raise SceneError(f"the tip frame {tip!r} of finger {name!r} is no URDF link")
         body.add_site(name=TIP_SITE.format(name), size=[0.002, 0, 0])
+    palm_body = spec.body(palm_frame)
+    if palm_body is None:
+        raise SceneError(f"the palm frame {palm_frame!r} is no URDF link")
+    planned = {p.name for p in plans}
+    idle = {f: j for f, j in finger_joints.items() if f not in planned}
+    add_actuators(spec, palm_body, plans, idle)
     add_object(spec, surface, mass, friction)
     _hold_object(spec)
     _options(spec, gravity, options)
@@ -211,9 +219,7 @@ def hand_scene(
         raise SceneError(f"MuJoCo cannot compile the scene: {exc}") from exc
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    palm = int(model.body(palm_frame).id) if spec.body(palm_frame) is not None else -1
-    if palm < 0:
-        raise SceneError(f"the palm frame {palm_frame!r} is no URDF link")
+    palm = int(model.body(palm_frame).id)
     rootid = int(model.body(root.name).id)
     T_w_root, T_w_palm = np.eye(4), np.eye(4)
     T_w_root[:3, :3], T_w_root[:3, 3] = data.xmat[rootid].reshape(3, 3), data.xpos[rootid]
@@ -236,6 +242,7 @@ def hand_scene(
 def fingertip_scene(
     centres: dict[str, Array],  # world [m]
     radius: float,
+    plans: list[FingerPlan],
     surface: Surface,
     mass: float,
     friction: float,
@@ -253,6 +260,7 @@ def fingertip_scene(
             _damp(j, TIP_DAMPING, 0.0)
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], mass=tip_mass)
         body.add_site(name=TIP_SITE.format(name), size=[0.002, 0, 0])
+    add_actuators(spec, spec.worldbody, plans, {})
     add_object(spec, surface, mass, friction)
     _hold_object(spec)
     _options(spec, gravity, options)
