@@ -249,6 +249,28 @@ class ChainEvaluator:
         T[:3, 3] = self._R_root_world @ (T_world_tip[:3, 3] - self._T_world_root[:3, 3])
         return T
 
+    def tip_and_jacobian(self, q_chain: Array) -> tuple[Array, Array]:
+        """The tip position (3,) and the (3, dof) linear Jacobian, in the root frame, from
+        one kinematics pass (``pose`` and ``jacobian`` take one each, and the Jacobian's
+        own)."""
+        q_chain = np.asarray(q_chain, dtype=float)
+        if q_chain.shape != (self.chain.dof,):
+            raise ConfigurationError(
+                f"expected {self.chain.dof} joint positions, got shape {q_chain.shape}"
+            )
+        self._q[self._qi] = q_chain
+        J = pin.computeFrameJacobian(
+            self.model,
+            self.data,
+            self._q,
+            self.chain.tip_frame_id,
+            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        )
+        pin.updateFramePlacement(self.model, self.data, self.chain.tip_frame_id)
+        p = np.asarray(self.data.oMf[self.chain.tip_frame_id].translation)
+        tip = self._R_root_world @ (p - self._T_world_root[:3, 3])
+        return tip, self._R_root_world @ np.asarray(J)[:3, self._vi]
+
     def jacobian(self, q_chain: Array) -> Array:
         """(6, dof) Jacobian [linear; angular] of the tip frame's origin, in root axes."""
         self._set(q_chain)

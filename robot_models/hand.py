@@ -90,6 +90,10 @@ class Finger:
         """(3, n) Jacobian of the fingertip centre in palm coordinates."""
         return self._eval.jacobian(np.asarray(q, float))[:3].copy()
 
+    def tip_and_jacobian(self, q: ArrayLike) -> tuple[Array, Array]:
+        """``fingertip`` and ``jacobian`` from one kinematics pass."""
+        return self._eval.tip_and_jacobian(np.asarray(q, float))
+
     def weight(self, q: ArrayLike) -> float:
         """The paper's joint-limit weight W(theta)."""
         return float(joint_limit_weight(q, self.nominal, self.lower, self.upper))

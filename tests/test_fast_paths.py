@@ -71,7 +71,7 @@ def test_ik_steps_with_active_limits_match_the_qp() -> None:
     assert used > 10
 
 
-def test_batched_fingertips_match_pinocchio() -> None:
+def test_batched_and_combined_kinematics_match_pinocchio() -> None:
     hand = load_hand("utah_mit")
     rng = np.random.default_rng(0)
     for name in hand.finger_names:
@@ -80,6 +80,9 @@ def test_batched_fingertips_match_pinocchio() -> None:
         tips = f.batch_tips(Q)
         for q, tip in zip(Q, tips, strict=True):
             np.testing.assert_allclose(tip, f.fingertip(q), atol=1e-12)
+            one, J = f.tip_and_jacobian(q)  # one Pinocchio pass for both
+            np.testing.assert_allclose(one, f.fingertip(q), atol=1e-14)
+            np.testing.assert_allclose(J, f.jacobian(q), atol=1e-14)
 
 
 @pytest.mark.parametrize(
@@ -95,3 +98,19 @@ def test_batched_signed_distances_match_the_closest_point(surface) -> None:
     d = surface.signed_distances(X)
     np.testing.assert_allclose(d, [surface.signed_distance(x) for x in X], atol=1e-14)
     assert (d < 0).any() and (d > 0).any()
+
+
+def test_screening_ranks_as_the_exact_error() -> None:
+    """The loose-tolerance task error that ranks the starts is the exact one to 1e-3 of it."""
+    from schemas.plan import PlanRequest
+    from service.examples import examples_dir
+    from service.planning import plan_problem
+    from solvers.society.conditioning_agent import ConditioningAgent
+    from solvers.society.initial_state import initial_state
+
+    doc = (examples_dir() / "fig4_two_sites.json").read_text()
+    agent = ConditioningAgent(plan_problem(PlanRequest.model_validate_json(doc), None))
+    state = initial_state(agent.problem)
+    exact, loose = agent.model.error(state), agent.model.screen_error(state)
+    assert loose.info.iterations < exact.info.iterations
+    assert loose.error == pytest.approx(exact.error, rel=1e-3)

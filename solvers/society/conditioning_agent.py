@@ -136,7 +136,7 @@ class ConditioningAgent:
             found += closing_starts(p, sites, self.clearance)
         if len(found) <= 1:
             return found
-        errors = [model.error(s) for s in found]
+        errors = [model.screen_error(s) for s in found]  # ranked loosely, the kept re-solved
         order = sorted(
             range(len(found)),
             key=lambda i: errors[i].error if errors[i].info.status.usable else np.inf,

@@ -24,6 +24,8 @@ from solvers.subproblems.contact_system import ContactSystem
 from solvers.subproblems.task import TaskSet
 from solvers.subproblems.task_error import TaskError, TaskErrorResult
 
+SCREEN_TOLERANCE = 1e-4  # ranking starts: 8 interior-point iterations instead of 12
+
 
 @dataclass(frozen=True)
 class PlanSettings:
@@ -91,6 +93,20 @@ class GraspModel:
         return self.holding.system(
             state, contacts if contacts is not None else self.contacts(state)
         )
+
+    def screen_error(self, state: GraspState) -> TaskErrorResult:
+        """The task error to ``SCREEN_TOLERANCE`` (no fallback): enough to rank candidate
+        states; the one kept is evaluated again by ``error``."""
+        system = self.system(state)
+        key = ("screen", *system.shape_key)
+        if key not in self._task_error:
+            options = replace(self.settings.options, tolerance=SCREEN_TOLERANCE)
+            self._task_error[key] = TaskError(
+                system.shape_key, self.tasks.size, options, model=self.settings.error_model
+            )
+        res = self._task_error[key].solve(system, self.tasks)
+        self.counter.add(res.info)
+        return res
 
     def error(self, state: GraspState) -> TaskErrorResult:
         system = self.system(state)

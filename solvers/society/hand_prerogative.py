@@ -159,9 +159,8 @@ class HandPrerogative:
         for site in state.sites:
             f = self.sites.hand.finger(site.finger)
             q = state.joints[site.finger]
-            reach.append(
-                FingerReach(f.jacobian(q), q, f.lower, f.upper, fingertip_motion(f.fingertip(q)))
-            )
+            tip, J = f.tip_and_jacobian(q)
+            reach.append(FingerReach(J, q, f.lower, f.upper, fingertip_motion(tip)))
         dofs = tuple(r.dof for r in reach)
         if dofs not in self._qp:
             self._qp[dofs] = HandStep(dofs, self.model.settings.qp_options)

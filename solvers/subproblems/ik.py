@@ -54,7 +54,8 @@ def finger_ik(
     ik = solver or DifferentialIK(finger.dof, 3, options)
 
     def evaluate(q: Array) -> tuple[Array, Array]:
-        return x - finger.fingertip(q), finger.jacobian(q)
+        tip, J = finger.tip_and_jacobian(q)  # one kinematics pass
+        return x - tip, J
 
     def preference(q: Array, J: Array) -> Array:
         # Null-space ascent of the weighted index, 0.02 rad per iteration at most.
