@@ -105,14 +105,18 @@ class LocalEngine:
         exhausted = False
         try:
             while True:
-                for slot in slots:
+                for k, slot in enumerate(slots):
                     if slot.ready and slot.task is None and not exhausted:
                         task = next(pending, None)
                         if task is None:
                             exhausted = True
                             break
                         slot.task, slot.started = task, time.monotonic()
-                        slot.conn.send((task.plan_id, task.request_json))
+                        try:
+                            slot.conn.send((task.plan_id, task.request_json))
+                        except OSError:  # it died while idle: the task is recorded failed
+                            died = "the worker died while idle"
+                            yield from self._replace(slots, k, FailureKind.WORKER_DIED, died)
                 busy = [s for s in slots if s.task is not None or not s.ready]
                 if exhausted and not any(s.task is not None for s in slots):
                     return
