@@ -179,3 +179,21 @@ def test_mesh_geometry_of_a_urdf_loads(allegro) -> None:
     for p in g.parts:
         local = trimesh.transform_points(p.mesh.vertices, p.placement)
         assert np.linalg.norm(local, axis=1).max() < 0.2
+
+
+def test_the_plan_command_writes_the_scene(tmp_path) -> None:
+    """``grasp-society plan REQUEST --out PLAN --scene FILE.glb`` writes the plan's scene:
+    a GLB whose contact nodes sit at the written plan's contacts (the paper's Fig. 4: two
+    sites, no hand)."""
+    from tests.test_cli import run
+
+    out, glb = tmp_path / "plan.json", tmp_path / "plan.glb"
+    request = str(examples_dir() / "fig4_two_sites.json")
+    r = run("plan", request, "--out", str(out), "--scene", str(glb))
+    assert r.returncode == 0, r.stderr
+    plan = Plan.model_validate_json(out.read_text(encoding="utf-8"))
+    scene = trimesh.load(glb, file_type="glb")
+    assert "hand" not in scene.graph.nodes
+    for c in plan.contacts:
+        T = world(scene, f"contact/{c.finger}")
+        np.testing.assert_allclose(T[:3, 3], c.position, atol=1e-9)
