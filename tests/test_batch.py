@@ -102,27 +102,45 @@ def test_generator_spec_expands_to_every_combination() -> None:
 
 
 def test_malformed_lines_reported_by_number_and_skipped(tmp_path, env) -> None:
-    """Lines 2 (not JSON) and 4 (no fingers) are reported with their numbers and skipped;
-    the rest plan; with --strict the first bad line stops the run before any plan, and the
+    """Lines 2 (not JSON), 4 (no fingers) and 7 (a malformed generator) are reported with
+    their numbers and skipped; the rest plan (a generator line as its requests, a repeated
+    request once); with --strict the first bad line stops the run before any plan, and the
     results written before stay as they were."""
     good = [json.dumps(_two_sites(k)) for k in range(2)]
-    lines = [good[0], "{not json", "", json.dumps({"fingers": []}), good[1]]
+    generator = {"generate": {"base": _two_sites(2), "seeds": [0, 1]}}
+    lines = [
+        good[0],
+        "{not json",
+        "",
+        json.dumps({"fingers": []}),
+        good[1],
+        json.dumps(generator),
+        json.dumps({"generate": {"seeds": 3}}),
+        good[0],  # a duplicate: planned once
+    ]
     path = _write(tmp_path / "req.jsonl", lines)
     items = list(read_tasks(path))
-    assert [i.line for i in items if isinstance(i, BadLine)] == [2, 4]
+    assert [i.line for i in items if isinstance(i, BadLine)] == [2, 4, 7]
     out = tmp_path / "out"
     res = _cli(str(path), "--out", str(out), "--workers", "1", env=env)
     assert res.returncode == 1, res.stderr  # lines were rejected
-    assert "req.jsonl:2:" in res.stderr and "req.jsonl:4:" in res.stderr
+    for n in (2, 4, 7):
+        assert f"req.jsonl:{n}:" in res.stderr
     assert "Traceback" not in res.stderr
-    assert [r["line"] for r in json.loads((out / "rejected.json").read_text())] == [2, 4]
-    assert sorted(read_results(out).column("line").to_pylist()) == [1, 5]
+    assert [r["line"] for r in json.loads((out / "rejected.json").read_text())] == [2, 4, 7]
+    rows = read_results(out).to_pylist()
+    assert sorted((r["line"], r["index"], r["seed"]) for r in rows) == [
+        (1, 0, 0),
+        (5, 0, 0),
+        (6, 0, 0),
+        (6, 1, 1),
+    ]
     before = (out / "plans.jsonl").read_bytes()
     strict = _cli(str(path), "--out", str(out), "--strict", env=env)
     assert strict.returncode == 2
     assert "req.jsonl:2:" in strict.stderr and "Traceback" not in strict.stderr
     assert (out / "plans.jsonl").read_bytes() == before
-    assert read_results(out).num_rows == 2
+    assert read_results(out).num_rows == 4
 
 
 @pytest.mark.slow
