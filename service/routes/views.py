@@ -14,11 +14,14 @@ from schemas.plan import Plan, PlanRequest
 from schemas.service import Problem
 from service.deps import ModelPoolDep, StoreDep
 from service.problems import MEDIA, PROBLEM_RESPONSES, ProblemError
+from service.routes.plans import UNAVAILABLE
 from service.store import JobRow, Store
 
 STATIC = Path(__file__).resolve().parent.parent / "static"
 GLB = "model/gltf-binary"
-router = APIRouter(prefix="/v1/plans", tags=["plans"], responses=PROBLEM_RESPONSES)
+router = APIRouter(
+    prefix="/v1/plans", tags=["plans"], responses={**PROBLEM_RESPONSES, **UNAVAILABLE}
+)
 NOT_READY: dict[int | str, dict[str, object]] = {
     409: {"model": Problem, "content": {MEDIA: {}}, "description": "the plan is not done"}
 }
