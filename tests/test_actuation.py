@@ -148,3 +148,49 @@ def test_a_hand_without_collision_geometry_is_an_error_result(utah: Hand) -> Non
     assert r.status == "error"
     assert "collision" in r.message
     assert math.isnan(r.settle_displacement)
+
+
+def test_the_fingers_torques_are_j_transpose_k_times_the_error(utah: Hand) -> None:
+    """The stiffness actuators of a finger of the hand's URDF (compiled by MuJoCo) apply
+    tau = J' K (x_t - x), J the fingertip Jacobian of the Pinocchio model (a second,
+    independent model of the same URDF) and K the packet's stiffness."""
+    from solvers.society.actuation_agent import finger_plan
+    from solvers.society.physics.control import FingerController
+    from solvers.society.physics.scene import hand_scene
+
+    f = utah.finger("index")
+    q = f.nominal + np.array([0.1, 0.3, 0.4, 0.2])
+    tip = f.fingertip(q)
+    n = np.array([0.6, 0.0, 0.8])  # outward normal at the contact (palm frame)
+    contact = tip - f.tip_radius * n
+    cmd = finger_command(utah, "index", q, np.eye(4), contact, n, -2.0 * n)
+    plan = finger_plan(utah, cmd, 0.02)
+    T = np.eye(4)
+    T[:3, 3] = contact - 0.2 * n  # the object well away
+    scene = hand_scene(
+        utah.urdf_xml,
+        utah.spec.palm_frame,
+        {k: utah.finger(k).spec.tip_frame for k in utah.finger_names},
+        {k: utah.finger(k).joint_names for k in utah.finger_names},
+        [plan],
+        Sphere(0.01, pose=T),
+        0.1,
+        0.5,
+        np.zeros(3),
+        SimulationOptions(),
+    )
+    import mujoco
+
+    m, d = scene.model, scene.data
+    h = scene.fingers["index"]
+    d.qpos[h.qpos] = q
+    handles = {k: (v.dofs, v.qpos, v.site) for k, v in scene.fingers.items()}
+    ctrl = FingerController(m, d, handles, {"index": plan})
+    mujoco.mj_forward(m, d)  # the controller reads the kinematics of the current state
+    target = plan.x_cmd + np.array([0.003, -0.002, 0.001])
+    ctrl.apply({"index": target}, {"index": q})  # posture = q: no null-space torque
+    mujoco.mj_forward(m, d)
+    x = f.fingertip(q) + plan.offset
+    expected = f.jacobian(q).T @ (cmd.stiffness @ (target - x))
+    assert np.allclose(d.qfrc_actuator[h.dofs], expected, rtol=1e-6, atol=1e-9)
+    assert np.allclose(d.qfrc_applied[h.dofs], 0.0, atol=1e-12)

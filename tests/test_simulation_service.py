@@ -125,3 +125,42 @@ def test_a_simulation_is_persisted_with_its_plan(server, db, plan_id, simulated)
         assert store.get(plan_id) is not None
     finally:
         store.close()
+
+
+@pytest.mark.slow
+def test_the_plan_option_and_the_command_line(tmp_path, workspace_cache) -> None:
+    """options.simulate puts the result in the plan; ``simulate PLAN --request REQ``
+    executes a stored plan (exit 0 iff held); a plan without its request is exit 2."""
+    from tests.test_cli import run
+
+    cache, params = workspace_cache
+    env = {
+        "GRASP_SOCIETY_CACHE_DIR": str(cache),
+        "GRASP_SOCIETY_WORKSPACE_SAMPLES": str(params.samples),
+    }
+    doc = body("fig7_three_fingers")
+    doc["options"] = {"deadline_s": 300, "simulate": QUICK["options"]}
+    req = tmp_path / "req.json"
+    req.write_text(json.dumps(doc))
+    out = run("plan", str(req), "--out", str(tmp_path / "plan.json"), env=env)
+    assert out.returncode in (0, 1), out.stderr
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    sim = plan["simulation"]
+    assert sim["plan_id"] == plan["id"] and sim["status"] in STATUSES
+    assert sim["options"]["push_time"] == QUICK["options"]["push_time"]
+    res = run(
+        "simulate",
+        str(tmp_path / "plan.json"),
+        "--request",
+        str(req),
+        "--push-time",
+        "0.2",
+        "--out",
+        str(tmp_path / "result.json"),
+        env=env,
+    )
+    result = json.loads((tmp_path / "result.json").read_text())
+    assert result["plan_id"] == plan["id"] and len(result["directions"]) == 6
+    assert res.returncode == (0 if result["status"] == "held" else 1), res.stderr
+    bare = run("simulate", str(tmp_path / "plan.json"), env=env)
+    assert bare.returncode == 2 and "--request" in bare.stderr

@@ -126,4 +126,5 @@ class FingerController:
                 mujoco.mj_jacSite(self.m, d, self._jac, None, site)
                 J = self._jac[:, dofs]
                 t0 = POSTURE_GAIN * (posture[name] - d.qpos[qpos])
-                d.qfrc_applied[dofs] = t0 - J.T @ np.linalg.solve(J @ J.T, J @ t0)
+                A = J @ J.T + 1e-10 * np.eye(3)  # damped: a straight finger is singular
+                d.qfrc_applied[dofs] = t0 - J.T @ np.linalg.solve(A, J @ t0)
