@@ -14,10 +14,12 @@ the object's smallest extent lies in 4-11 cm, the range of sizes the grasp suite
 (benchmarks/grasps.py) plans on for both hands; the force-closure rate is given over the
 pairs that fit and over all.
 
-**Queries.** Median time per query [us] (5 runs of 2000 random points within twice the
-bounding radius): closest point alone (coal BVH), the full surface point (Phong normal,
-tangent frame and rates), signed distance; for a 10k-face sphere mesh (9600 faces), the real meshes'
-largest (teddy, 2432 faces) and the analytic sphere, cylinder and rounded box.
+**Queries.** Median CPU time per query [us] (this thread's CPU time: 5 runs of 2000 random
+points within twice the bounding radius, and of their surface points moved by 5 mm noise,
+where the planner's queries lie): closest point alone (coal BVH), the full surface point
+(Phong normal, tangent frame and rates), signed distance; for a 9600-face sphere mesh, the
+largest real mesh (teddy, 2432 faces in 15 bodies) and the analytic sphere, cylinder and
+rounded box.
 
 Writes DIR/meshes.json and DIR/meshes.md (also printed).
 """
@@ -115,12 +117,14 @@ def plan_pairs(files: list[Path], cache: Path, deadline: float) -> list[dict[str
 
 
 def per_query_us(fn: object, X: np.ndarray, runs: int = 5) -> float:
+    """Median over runs of the CPU time per query [us] (this thread's: on a shared machine
+    the wall time counts other processes' turns too)."""
     times = []
     for _ in range(runs):
-        t = time.perf_counter()
+        t = time.thread_time()
         for x in X:
             fn(x)  # type: ignore[operator]
-        times.append((time.perf_counter() - t) / len(X) * 1e6)
+        times.append((time.thread_time() - t) / len(X) * 1e6)
     return statistics.median(times)
 
 
@@ -139,9 +143,11 @@ def query_rows(quick: bool) -> list[dict[str, object]]:
     rows: list[dict[str, object]] = []
     for label, s in shapes.items():
         X = rng.uniform(-2, 2, size=(200 if quick else 2000, 3)) * s.bounding_radius
+        near = np.array([s.project(x).position for x in X]) + rng.normal(0, 0.005, X.shape)
         row: dict[str, object] = {"shape": label}
         if isinstance(s, MeshSurface):
             row["closest_point_us"] = per_query_us(s.closest_face, X)
+            row["closest_point_near_us"] = per_query_us(s.closest_face, near)
         row["project_us"] = per_query_us(s.project, X)
         row["signed_distance_us"] = per_query_us(s.signed_distance, X)
         rows.append(row)
@@ -159,11 +165,14 @@ def markdown(plans: list[dict[str, object]], queries: list[dict[str, object]]) -
     out = []
     if plans:
         fit = [r for r in plans if r["fits"]]
+        wall = statistics.median(float(r["wall_s"]) for r in plans)  # type: ignore[arg-type]
+        holds = sum(bool(r["holds"]) for r in fit)
         out += [
-            f"Force closure: {rate(fit)} of the (mesh, hand) pairs that fit the hands "
-            f"(smallest extent {FIT[0] * 100:.0f}-{FIT[1] * 100:.0f} cm), {rate(plans)} of all; "
-            f"grip forces hold: {sum(bool(r['holds']) for r in fit)}/{len(fit)} that fit. "
-            f"Median plan wall time {statistics.median(float(r['wall_s']) for r in plans):.1f} s.",  # type: ignore[arg-type]
+            f"| force closure, pairs that fit ({FIT[0] * 100:.0f}-{FIT[1] * 100:.0f} cm) "
+            "| force closure, all pairs | grip forces hold, pairs that fit "
+            "| median plan wall [s] |",
+            "|---|---|---|---|",
+            f"| {rate(fit)} | {rate(plans)} | {holds}/{len(fit)} | {wall:.1f} |",
             "",
             "| mesh | faces | smallest extent [cm] | fits | hand | status | closure | epsilon "
             "| holds | wall [s] |",
@@ -173,7 +182,7 @@ def markdown(plans: list[dict[str, object]], queries: list[dict[str, object]]) -
             eps = r["epsilon"]
             name = f"{r['mesh']} (hull)" if r["hull"] else str(r["mesh"])
             out.append(
-                f"| {name} | {r['faces']} | {100 * float(r['smallest_extent_m']):.1f} | "  # type: ignore[arg-type]
+                f"| {name} | {r['faces']} | {100 * float(r['smallest_extent_m']):.2f} | "  # type: ignore[arg-type]
                 f"{'yes' if r['fits'] else 'no'} | {r['hand']} | {r['status']} | "
                 f"{'yes' if r['force_closure'] else 'no'} | "
                 f"{'-' if eps is None else f'{eps:.3g}'} | {'yes' if r['holds'] else 'no'} | "
@@ -182,13 +191,15 @@ def markdown(plans: list[dict[str, object]], queries: list[dict[str, object]]) -
         out.append("")
     if queries:
         out += [
-            "| shape | closest point [us] | surface point (project) [us] | signed distance [us] |",
-            "|---|---|---|---|",
+            "| shape (CPU time per query) | closest point [us] | closest point, within "
+            "~5 mm [us] | surface point (project) [us] | signed distance [us] |",
+            "|---|---|---|---|---|",
         ]
         for q in queries:
-            cp = q.get("closest_point_us")
+            cp, cn = q.get("closest_point_us"), q.get("closest_point_near_us")
             out.append(
                 f"| {q['shape']} | {'-' if cp is None else f'{cp:.1f}'} | "
+                f"{'-' if cn is None else f'{cn:.1f}'} | "
                 f"{float(q['project_us']):.1f} | {float(q['signed_distance_us']):.1f} |"  # type: ignore[arg-type]
             )
     return "\n".join(out) + "\n"

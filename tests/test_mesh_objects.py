@@ -376,3 +376,34 @@ def test_bad_uploads_and_paths_are_problems(server) -> None:
     }
     r = httpx.post(server.url + "/v1/plans", json=path_plan, timeout=60)
     assert r.status_code == 422 and "command line" in r.json()["detail"], r.text
+
+
+def test_analysis_on_a_mesh_carries_its_weight_from_its_density(tmp_path) -> None:
+    """Two opposed points on a mesh box: the normals of the box's faces, and a density of
+    500 kg/m^3 is the same load as the mass 500 * volume given outright."""
+    from robot_models.object_registry import register_file
+    from schemas.analysis import AnalysisRequest
+    from service.planning import run_analysis
+
+    path = tmp_path / "brick.stl"
+    path.write_bytes(exported(trimesh.creation.box([0.04, 0.06, 0.08]), "stl"))
+    name = register_file(path, name="brick")
+    doc = {
+        "contacts": [{"position": [0.03, 0.0, 0.0]}, {"position": [-0.03, 0.0, 0.0]}],
+        "friction": 0.8,
+        "force_limit": 10.0,
+    }
+    volume = 0.04 * 0.06 * 0.08
+    out = {}
+    for label, extra in (("density", {"density": 500.0}), ("mass", {"mass": 500.0 * volume})):
+        obj = {"type": "mesh", "name": name, **extra}
+        out[label] = run_analysis(AnalysisRequest.model_validate({**doc, "object": obj}))
+    a, b = out["density"], out["mass"]
+    np.testing.assert_allclose(a.contacts[0].normal, [1, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(a.contacts[1].normal, [-1, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(a.contacts[0].position, [0.02, 0, 0], atol=1e-9)
+    assert a.forces.holds and b.forces.holds
+    total = sum(np.array(c.force) for c in a.contacts)
+    np.testing.assert_allclose(total, [0, 0, 500.0 * volume * 9.81], atol=1e-4)
+    for ca, cb in zip(a.contacts, b.contacts, strict=True):
+        np.testing.assert_allclose(ca.force, cb.force, atol=1e-6)
