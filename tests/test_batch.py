@@ -145,7 +145,7 @@ def test_malformed_lines_reported_by_number_and_skipped(tmp_path, env) -> None:
 
 @pytest.mark.slow
 def test_kill_9_leaves_readable_output_and_the_next_run_finishes(tmp_path, env) -> None:
-    """kill -9 of the batch process (and its workers) mid-run: every file reads, and a
+    """kill -9 of the batch process mid-run: its workers exit too, every file reads, and a
     second run plans only what is missing, so each request is planned exactly once."""
     n = 6
     path = _write(tmp_path / "req.jsonl", [json.dumps(_two_sites(k)) for k in range(n)])
@@ -164,8 +164,18 @@ def test_kill_9_leaves_readable_output_and_the_next_run_finishes(tmp_path, env) 
         if journal.exists() and journal.read_bytes().count(b"\n") >= 2:
             break
         time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
+    os.kill(proc.pid, signal.SIGKILL)  # the batch process only: its workers see it gone
     proc.wait()
+    t1 = time.monotonic()
+    while time.monotonic() - t1 < 20:
+        try:
+            os.killpg(proc.pid, 0)  # anyone left of its process group?
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail("workers outlived the killed batch process")
     first = len(_journal(out))
     assert 2 <= first < n, "the kill came after the run"
     read_results(out)  # the Parquet parts read (possibly behind the journal)
