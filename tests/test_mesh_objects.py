@@ -407,3 +407,31 @@ def test_analysis_on_a_mesh_carries_its_weight_from_its_density(tmp_path) -> Non
     np.testing.assert_allclose(total, [0, 0, 500.0 * volume * 9.81], atol=1e-4)
     for ca, cb in zip(a.contacts, b.contacts, strict=True):
         np.testing.assert_allclose(ca.force, cb.force, atol=1e-6)
+
+
+def test_a_path_in_a_request_file_is_relative_to_that_file(tmp_path) -> None:
+    """``"path"`` in a request resolves against the request's folder, ``--object`` against
+    the working folder; the object is then named, its scale applied once, its pose kept."""
+    from schemas.plan import PlanRequest
+    from service.cli.mesh_files import resolve_mesh_file
+    from service.mappers.geometry import surface_of
+
+    (tmp_path / "meshes").mkdir()
+    box = trimesh.creation.box([40.0, 60.0, 80.0])  # millimetres
+    (tmp_path / "meshes" / "my box.stl").write_bytes(exported(box, "stl"))
+    pose = {"position": [0.5, 0.0, 0.3]}
+    mesh = {"type": "mesh", "path": "meshes/my box.stl", "scale": 0.001, "pose": pose}
+    doc = {"object": mesh, "fingers": ["a", "b"], "hand": None}
+    req = resolve_mesh_file(PlanRequest.model_validate(doc), None, str(tmp_path / "req.json"))
+    assert req.object.name == "my_box" and req.object.path is None and req.object.scale == 1
+    s = surface_of(req.object)
+    np.testing.assert_allclose(np.ptp(s.vertices, axis=0), [0.04, 0.06, 0.08], atol=1e-9)
+    np.testing.assert_allclose(s.pose[:3, 3], [0.5, 0.0, 0.3])
+    cyl = PlanRequest.model_validate(
+        {**doc, "object": {"type": "cylinder", "pose": pose, "mass": 0.2}}
+    )
+    box.apply_scale(0.001)
+    (tmp_path / "box_m.stl").write_bytes(exported(box, "stl"))  # metres: no scale given
+    other = resolve_mesh_file(cyl, str(tmp_path / "box_m.stl"), "unused.json")
+    assert other.object.type == "mesh" and other.object.mass == 0.2
+    assert other.object.pose == cyl.object.pose
