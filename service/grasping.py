@@ -12,7 +12,8 @@ import numpy as np
 
 from robot_models.arrays import Array
 from robot_models.registry import load_arm, load_hand
-from schemas.grasp import Grasp, JointTrajectory
+from schemas.frames import Approach, Frames
+from schemas.grasp import Grasp, GripperTranslation, JointTrajectory
 from schemas.plan import Plan, PlanRequest
 from service.errors import InvalidRequestError
 from service.mappers.geometry import pose_out_to_matrix
@@ -64,6 +65,13 @@ def check_end_effector(req: PlanRequest) -> None:
     link_in_palm(hand, link)
 
 
+def motion(direction: Array, link: str, a: Approach) -> GripperTranslation:
+    """A straight motion of the end effector: ``direction`` in the link's frame, the
+    request's distances (the least one unset: the whole distance)."""
+    least = a.distance if a.min_distance is None else a.min_distance
+    return translation(direction, link, a.distance, least)
+
+
 def grasp(req: PlanRequest, plan: Plan) -> Grasp:
     """The plan as a moveit_msgs/Grasp (docs/reference.md says where each number is from)."""
     T_world_palm = _hand_pose(plan)
@@ -77,18 +85,13 @@ def grasp(req: PlanRequest, plan: Plan) -> Grasp:
     postures = hand_postures(hand, {f.name: f.joints for f in plan.fingers}, outward)
     link, T_palm_link = end_effector(req, plan)
     R_link_palm = T_palm_link[:3, :3].T
-    frames = req.frames
-    approach = frames.approach if frames is not None else None
-    d = np.array([1.0, 0.0, 0.0]) if approach is None else np.array(approach.direction)
-    dist = 0.05 if approach is None else approach.distance
-    dmin = dist if approach is None or approach.min_distance is None else approach.min_distance
-    retreat = frames.retreat if frames is not None else None
-    if retreat is None:
-        r, rdist, rmin = -d, dist, dmin
-    else:
-        r, rdist = np.array(retreat.direction), retreat.distance
-        rmin = rdist if retreat.min_distance is None else retreat.min_distance
-    back = translation(R_link_palm @ r, link, rdist, rmin)
+    frames = req.frames or Frames()
+    a = frames.approach
+    r = frames.retreat or Approach(
+        direction=[-x for x in a.direction], distance=a.distance, min_distance=a.min_distance
+    )
+    approach = motion(R_link_palm @ np.array(a.direction), link, a)
+    back = motion(R_link_palm @ np.array(r.direction), link, r)
     forces = [np.asarray(c.force, dtype=float) for c in plan.contacts if None not in c.force]
     holds = bool(forces) and len(forces) == len(plan.contacts)
     return Grasp(
@@ -97,7 +100,7 @@ def grasp(req: PlanRequest, plan: Plan) -> Grasp:
         grasp_posture=posture(hand.spec.palm_frame, postures, "grasp"),
         grasp_pose=pose_stamped(T_world_palm @ T_palm_link, WORLD),
         grasp_quality=plan.metrics.epsilon,
-        pre_grasp_approach=translation(R_link_palm @ d, link, dist, dmin),
+        pre_grasp_approach=approach,
         post_grasp_retreat=back,
         post_place_retreat=back,
         max_contact_force=max(float(np.linalg.norm(f)) for f in forces) if holds else 0.0,
