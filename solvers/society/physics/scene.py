@@ -62,12 +62,16 @@ class Scene:
 
 
 def _damp(joint: mujoco.MjsJoint, damping: float, armature: float) -> None:
-    """Joint damping (a scalar before MuJoCo 4, a 3-vector of polynomial terms since)."""
+    """Joint damping (a scalar before MuJoCo 4, a 3-vector of polynomial terms since) and
+    armature; the URDF's own <dynamics> are replaced and dry friction dropped (the
+    Allegro URDF's, 3-10 N m s/rad and 5-12 N m, would hold its fingers against any
+    torque the packets command)."""
     if np.ndim(joint.damping) == 0:
         joint.damping = damping
     else:
         joint.damping = [damping, 0.0, 0.0]
     joint.armature = armature
+    joint.frictionloss = 0.0
 
 
 def _no_self_collision(spec: mujoco.MjSpec) -> None:
