@@ -10,6 +10,7 @@ from scipy.linalg import expm
 
 from robot_models import transforms as t
 from robot_models.errors import ShapeError
+from solvers.subproblems.ik import rotation_vector
 
 
 def skew_ref(v):
@@ -129,3 +130,15 @@ def test_a_non_unit_quaternion_is_still_refused() -> None:
         t.quaternion_to_matrix([0, 0, 0, 1.1])
     with pytest.raises(ShapeError):
         t.quaternion_to_matrix([0, 0, np.nan, 1])
+
+
+def test_the_ik_rotation_error_is_the_log_map() -> None:
+    """rotation_vector(exp(w)) = w for angles from 1e-10 rad to pi - 1e-9 (known values; the
+    old arccos formula was off by 1e-7 at pi - 1e-5 and flipped the axis at pi - 1e-7)."""
+    rng = np.random.default_rng(5)
+    for angle in (1e-10, 1e-5, 0.5, 2.0, np.pi - 1e-5, np.pi - 1e-7, np.pi - 1e-9):
+        for _ in range(20):
+            axis = rng.normal(size=3)
+            w = axis / np.linalg.norm(axis) * angle
+            R = t.rotation_about(w, angle)
+            np.testing.assert_allclose(rotation_vector(R), w, rtol=0, atol=1e-12)

@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from robot_models.arm import Arm
@@ -135,16 +136,6 @@ def _result(q: Array, ep: float, er: float, ok: bool, it: int, info: SolveInfo) 
 
 
 def rotation_vector(R: ArrayLike) -> Array:
-    """The axis-angle vector of a rotation matrix (log map), robust near pi."""
-    R = np.asarray(R, float)
-    c = np.clip((np.trace(R) - 1) / 2, -1.0, 1.0)
-    th = float(np.arccos(c))
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if th < 1e-8:
-        return 0.5 * w
-    if np.pi - th < 1e-6:
-        B = (R + np.eye(3)) / 2
-        axis = B[:, int(np.argmax(np.diag(B)))]
-        axis = axis / np.linalg.norm(axis)
-        return th * axis
-    return th * w / (2 * np.sin(th))
+    """The axis-angle vector of a rotation matrix (log map, Pinocchio's log3), angle in
+    [0, pi]; accurate near 0 and pi alike."""
+    return np.asarray(pin.log3(np.ascontiguousarray(np.asarray(R, float))))
