@@ -258,6 +258,7 @@ def test_an_unset_frames_field_leaves_the_plan_id_as_it_was() -> None:
     assert "frames" not in json.loads(req.model_dump_json())
 
 
+@pytest.mark.slow
 def test_the_arm_reach_uses_the_base_pose(fig5) -> None:
     """The plan's arm reach check aims at the hand pose in the base frame: the PUMA reaches
     the example's hand pose from the origin, not from 5 m away, and again when the hand
@@ -278,6 +279,7 @@ def test_the_arm_reach_uses_the_base_pose(fig5) -> None:
     assert planning.arm_reach(PlanRequest.model_validate(far), moved).status == plan.status
 
 
+@pytest.mark.slow
 def test_frames_reach_the_grasp_and_the_plan(server) -> None:
     """The end-effector link set to the arm's flange: the grasp pose is the hand pose through
     the inverse mount and the approach direction, in the flange frame, is the tool axis z;
