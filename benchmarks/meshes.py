@@ -2,6 +2,7 @@
 shapes.
 
     python benchmarks/meshes.py [--out DIR] [--only NAME ...] [--queries-only] [--quick]
+                                [--simulate] [--hands utah_mit allegro]
 
 **Plans.** Every mesh of ``../shared/data/meshes`` (MANIFEST.md: robosuite, pybullet_data;
 scales to metres from there) with the Utah/MIT-style hand (four fingers) and the Allegro
@@ -9,7 +10,9 @@ hand (thumb, index, middle), planned exactly as ``grasp-society plan`` does
 (``service.planning.run_plan``): the object at (0.5, 0, 0.3) m in its file's axes, 0.1 kg,
 mu 0.5, the stability task [1]*6. A mesh that cannot be closed is planned on its convex
 hull (``"repair": "convex_hull"``), and the table says so. Per pair: status, force closure,
-Ferrari-Canny epsilon, whether the grip forces hold it, plan wall time. A pair *fits* when
+Ferrari-Canny epsilon, whether the grip forces hold it, plan wall time; with
+``--simulate`` the plan executed in MuJoCo (the Actuation agent: the mesh a mesh geom, which
+MuJoCo collides as its convex hull) and its status (held, slipped, dropped). A pair *fits* when
 the object's smallest extent lies in 4-11 cm, the range of sizes the grasp suite
 (benchmarks/grasps.py) plans on for both hands; the force-closure rate is given over the
 pairs that fit and over all.
@@ -58,7 +61,13 @@ def scale_of(stem: str) -> float:
     return SCALES.get(stem, 0.015 if stem.startswith("random_") else 1.0)
 
 
-def plan_pairs(files: list[Path], cache: Path, deadline: float) -> list[dict[str, object]]:
+def plan_pairs(
+    files: list[Path],
+    cache: Path,
+    deadline: float,
+    simulate: bool = False,
+    hands: list[str] | None = None,
+) -> list[dict[str, object]]:
     rows: list[dict[str, object]] = []
     for path in files:
         stem = path.stem
@@ -74,6 +83,11 @@ def plan_pairs(files: list[Path], cache: Path, deadline: float) -> list[dict[str
         name = register_file(path, scale=scale_of(stem), hull=hull, name=stem)
         size = float(np.min(mesh.extents))
         for hand, fingers in HANDS.items():
+            if hands and hand not in hands:
+                continue
+            options: dict[str, object] = {"deadline_s": deadline}
+            if simulate:
+                options["simulate"] = {}
             req = PlanRequest.model_validate(
                 {
                     "hand": hand,
@@ -85,7 +99,7 @@ def plan_pairs(files: list[Path], cache: Path, deadline: float) -> list[dict[str
                     },
                     "fingers": fingers,
                     "friction": 0.5,
-                    "options": {"deadline_s": deadline},
+                    "options": options,
                 }
             )
             t = time.perf_counter()
@@ -105,12 +119,13 @@ def plan_pairs(files: list[Path], cache: Path, deadline: float) -> list[dict[str
                 "epsilon": m.epsilon,
                 "holds": bool(plan.forces.holds),
                 "wall_s": wall,
+                "simulation": None if plan.simulation is None else plan.simulation.status,
             }
             rows.append(row)
             print(
                 f"{stem:>12} {hand:>8}: {plan.status}, closure {row['force_closure']}, "
                 f"epsilon {m.epsilon if m.epsilon is not None else float('nan'):.3g}, "
-                f"holds {row['holds']}, {wall:.1f} s",
+                f"holds {row['holds']}, {wall:.1f} s, simulation {row['simulation']}",
                 flush=True,
             )
     return rows
@@ -175,8 +190,8 @@ def markdown(plans: list[dict[str, object]], queries: list[dict[str, object]]) -
             f"| {rate(fit)} | {rate(plans)} | {holds}/{len(fit)} | {wall:.1f} |",
             "",
             "| mesh | faces | smallest extent [cm] | fits | hand | status | closure | epsilon "
-            "| holds | wall [s] |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "| holds | wall [s] | simulation |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in plans:
             eps = r["epsilon"]
@@ -186,7 +201,7 @@ def markdown(plans: list[dict[str, object]], queries: list[dict[str, object]]) -
                 f"{'yes' if r['fits'] else 'no'} | {r['hand']} | {r['status']} | "
                 f"{'yes' if r['force_closure'] else 'no'} | "
                 f"{'-' if eps is None else f'{eps:.3g}'} | {'yes' if r['holds'] else 'no'} | "
-                f"{float(r['wall_s']):.1f} |"  # type: ignore[arg-type]
+                f"{float(r['wall_s']):.1f} | {r.get('simulation') or '-'} |"  # type: ignore[arg-type]
             )
         out.append("")
     if queries:
@@ -213,6 +228,8 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="fewer query points")
     ap.add_argument("--cache-dir", type=Path, default=None, help="workspace model cache")
     ap.add_argument("--deadline", type=float, default=30.0, help="[s] per plan")
+    ap.add_argument("--simulate", action="store_true", help="execute each plan in MuJoCo")
+    ap.add_argument("--hands", nargs="*", choices=list(HANDS), help="default: both")
     args = ap.parse_args()
     files = sorted(p for p in MESHES.glob("*.*") if p.suffix in (".stl", ".obj", ".ply"))
     if args.only:
@@ -221,7 +238,11 @@ def main() -> None:
 
     cache = args.cache_dir or get_settings().cache_dir
     queries = query_rows(args.quick)
-    plans = [] if args.queries_only else plan_pairs(files, cache, args.deadline)
+    plans = (
+        []
+        if args.queries_only
+        else plan_pairs(files, cache, args.deadline, args.simulate, args.hands)
+    )
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "meshes.json").write_text(json.dumps({"plans": plans, "queries": queries}))
     text = markdown(plans, queries)
