@@ -358,3 +358,37 @@ def test_the_documented_mount_is_the_default() -> None:
     np.testing.assert_allclose(mounting_of(m).T_flange_palm, DEFAULT_MOUNT, atol=1e-6)
     np.testing.assert_array_equal(mounting_of(None).T_flange_palm, DEFAULT_MOUNT)
     np.testing.assert_array_equal(mounting_of(None).T_world_base, np.eye(4))
+
+
+def test_the_frames_reach_the_packets_and_the_val2_program(fig5) -> None:
+    """A base pose, a mount and an approach in the request: the arm packet's hand pose is
+    T_world_base^-1 T_world_palm, its flange pose goes through the inverse mount, the
+    approach pose is backed off along the given direction, and the VAL II program moves the
+    flange to the approach pose through that mount."""
+    from service.val2 import program, trans
+
+    plan = Plan.model_validate(fig5)
+    s = np.sin(0.2)
+    frames = {
+        "arm_base": {"position": [0.1, -0.05, 0.0], "quaternion": [0, 0, s, np.cos(0.2)]},
+        "hand_mount": {"position": [0, 0, 0.05], "quaternion": [0, -0.7071068, 0, 0.7071068]},
+        "approach": {"direction": [1, 0, 1], "distance": 0.04},
+    }
+    req = PlanRequest.model_validate(body("fig5_index_isotropic") | {"frames": frames})
+    p = planning.packets(plan, planning.legacy_hand_commands(plan), "puma560", req.frames)
+    assert p.arm is not None and p.approach_flange is not None
+    B = np.eye(4)
+    B[:3, :3] = quaternion_to_matrix(frames["arm_base"]["quaternion"])
+    B[:3, 3] = frames["arm_base"]["position"]
+    M = np.eye(4)
+    M[:3, :3] = quaternion_to_matrix(frames["hand_mount"]["quaternion"])
+    M[:3, 3] = [0, 0, 0.05]
+    T = np.array(fig5["hand_pose"]["matrix"]).reshape(4, 4)
+    np.testing.assert_allclose(p.arm.T_base_palm, inverse(B) @ T, atol=1e-12)
+    np.testing.assert_allclose(p.arm.T_base_flange, inverse(B) @ T @ inverse(M), atol=1e-12)
+    back = np.eye(4)
+    back[:3, 3] = -0.04 * np.array([1, 0, 1]) / np.sqrt(2)
+    np.testing.assert_allclose(p.arm.T_base_approach, inverse(B) @ T @ back, atol=1e-12)
+    np.testing.assert_allclose(p.approach_flange @ M, p.arm.T_base_approach, atol=1e-12)
+    text = program(plan.id, p.arm, p.approach_flange)
+    assert f"SET approach = {trans(inverse(B) @ T @ back @ inverse(M))}" in text
