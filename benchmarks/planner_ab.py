@@ -123,7 +123,10 @@ def main() -> None:
             for v, (tree, method) in variants.items():
                 for row in _run(tree, examples, args.repeat, method):
                     rows.setdefault((row["example"], v), []).append(row)
-    print(f"baseline {args.baseline}; {args.rounds} rounds x {args.repeat} warm plans, one core\n")
+    print(
+        f"unit: one bare 4-contact Clarabel SOCP, measured in each worker; baseline "
+        f"{args.baseline}; {args.rounds} rounds x {args.repeat} warm plans, one core\n"
+    )
     print(
         "| example | variant | wall [ms] | units | unit [us] | solves | outside solvers | "
         "status | task error | closure |"
@@ -146,14 +149,19 @@ def main() -> None:
         summary.append(
             (
                 name,
+                med["base"]["wall_ms"] / med["gradient"]["wall_ms"],
                 med["base"]["units"] / med["gradient"]["units"],
-                med["virtual"]["units"] / med["gradient"]["units"],
+                med["virtual"]["wall_ms"] / med["gradient"]["wall_ms"],
+                med["base"]["wall_ms"] / med["virtual"]["wall_ms"],
             )
         )
-    print("\n| example | base / gradient (units) | virtual / gradient (units) |")
-    print("|---|---:|---:|")
-    for name, a, b in summary:
-        print(f"| {name} | {a:.2f} | {b:.2f} |")
+    print(
+        "\n| example | base / gradient (wall) | base / gradient (units) | "
+        "virtual / gradient (wall): the gradient step | base / virtual (wall): the rest |"
+    )
+    print("|---|---:|---:|---:|---:|")
+    for name, a, b, c, d in summary:
+        print(f"| {name} | {a:.2f} | {b:.2f} | {c:.2f} | {d:.2f} |")
     if args.json:
         Path(args.json).write_text(
             json.dumps({f"{k[0]}/{k[1]}": v for k, v in rows.items()}, indent=2)

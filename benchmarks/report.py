@@ -53,6 +53,28 @@ SECTIONS = [
         "concurrent clients on loopback; workspace-model build time and cache-hit load.",
     ),
     (
+        "Planner before / after (issue 15), measured in one run",
+        "planner_ab.py",
+        [
+            "--rounds",
+            "2",
+            "--repeat",
+            "2",
+            "--examples",
+            "fig4_two_sites,fig7_four_fingers,fig7_three_fingers,allegro_sphere",
+        ],
+        "The baseline commit's code (`base`, its defaults: the paper's virtual displacements) "
+        "and this tree (`virtual`: every lever but the gradient step; `gradient`: as it plans "
+        "by default) run alternately, one worker process each per round, each planning every "
+        "example warm on one core and measuring the unit (one bare 4-contact Clarabel "
+        "capability SOCP) in the same process; medians over rounds of each worker's median. "
+        "The levers: the hand's task step as one QP from the analytic twist gradient (one "
+        "task-error evaluation per step tried, not 12); closing sweeps in one batched "
+        "kinematics and distance pass; the IK step's box QP by active sets (no solver call); "
+        "fingertip and Jacobian from one Pinocchio pass; the starts ranked by a loose-"
+        "tolerance task error. Goal (issue 15): Fig. 7 at most 400 units.",
+    ),
+    (
         "More contacts: a synthetic many-fingered hand",
         "many_fingers.py",
         ["--repeat", "2"],
@@ -93,6 +115,24 @@ SECTIONS = [
         "witness's own epsilon and whether grip forces hold it (the same analysis as a plan's). "
         "Target (issue 11): force closure on at least 95 % of the requests for which a "
         "closing grasp exists.",
+    ),
+    (
+        "Mesh objects: plans on real meshes, surface queries",
+        "meshes.py",
+        [],
+        "Every mesh of `shared/data/meshes` (19: robosuite household objects, pybullet_data's "
+        "duck, teddy, bunny and ten random objects; MANIFEST.md gives sources, licences and "
+        "scales) with the Utah/MIT-style hand (four fingers) and the Allegro hand (thumb, "
+        "index, middle), planned by `service.planning.run_plan` as `grasp-society plan "
+        "--object` does: 0.1 kg at (0.5, 0, 0.3) m, mu 0.5, the stability task [1]*6, "
+        "deadline 30 s. The two open meshes (can, bottle) cannot be closed safely and are "
+        'planned on their convex hulls (`"repair": "convex_hull"`). A pair *fits* when '
+        "the object's smallest extent is 4-11 cm (the sizes the grasp suite plans on). "
+        "Surface queries: the median CPU time per query (this thread's, so other work on the "
+        "machine does not count) of coal's closest point, the full surface point (Phong "
+        "normal, tangent frame and rates) and the signed distance, against the analytic "
+        "shapes. Targets (issue 14): force closure on at least 80 % of the pairs that fit; a "
+        "projection under 50 us on a 10k-face mesh.",
     ),
 ]
 
@@ -144,6 +184,8 @@ def main() -> None:
                 "performance.py": ["--quick"],
                 "many_fingers.py": ["--repeat", "1", "--fingers", "8"],
                 "grasps.py": ["--quick"],
+                "meshes.py": ["--only", "bread", "duck_vhacd", "--quick"],
+                "planner_ab.py": ["--rounds", "1", "--repeat", "1", "--examples", "fig4_two_sites"],
             }[script]
         print(f"running {script} ...", file=sys.stderr, flush=True)
         res = subprocess.run(

@@ -115,7 +115,8 @@ class HandPrerogative:
                     err = None
                     if max_error is not None:
                         err = model.error(moved)
-                        if not (err.info.status.usable and err.error <= max_error):
+                        # "Does not raise": within the solves' own accuracy (relative 1e-6).
+                        if not (err.info.status.usable and err.error <= max_error * (1 + 1e-6)):
                             tv, tw = tv / 2, tw / 2
                             continue
                     self.trust_v, self.trust_w = min(tv * 1.5, 0.01), min(tw * 1.5, 0.1)
