@@ -15,7 +15,7 @@ from service import problems
 from service.jobs import JobRunner, QueueFullError
 from service.limits import BodyLimit
 from service.model_pool import ModelPool
-from service.routes import analyses, models, plans, system
+from service.routes import analyses, grasps, models, objects, plans, simulations, system, views
 from service.settings import Settings, get_settings, uploads_folder
 from service.store import Store, StoreUnavailableError
 
@@ -85,10 +85,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         version="0.1.0",
         lifespan=lifespan,
         generate_unique_id_function=_operation_id,
+        docs_url=None,  # served by views.install with local Swagger UI assets
     )
     problems.install(app)
     _install_unavailable(app)
-    for r in (plans.router, analyses.router, models.router, system.router):
+    routers = (plans.router, simulations.router, grasps.router, analyses.router)
+    for r in (*routers, models.router, system.router):
         app.include_router(r)
+    app.include_router(objects.router)  # stored object meshes (issue 14)
+    views.install(app)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     return app

@@ -18,28 +18,24 @@ from robot_models.registry import load_arm, load_hand
 from robot_models.workspace import BuildParameters, Progress, load_or_build
 from schemas.analysis import Analysis, AnalysisRequest
 from schemas.commands import Commands, HandCommandOut
+from schemas.frames import Frames
 from schemas.plan import Plan, PlanRequest
 from service.errors import InvalidRequestError
 from service.mappers.analysis import analysis_out, solver_options, task_of
 from service.mappers.commands import arm_command_out, hand_command_out
-from service.mappers.geometry import pose_out_to_matrix, pose_to_matrix, surface_of
+from service.mappers.geometry import object_mass, pose_out_to_matrix, pose_to_matrix, surface_of
+from service.mappers.grasp import mounting_of
 from service.mappers.plan import plan_out, plan_problem_of
 from solvers.society import conditioning_agent
 from solvers.society.analysis import analyze_hand, analyze_points
 from solvers.society.commands import (
-    DEFAULT_MOUNT,
     ArmCommand,
     FingerCommand,
-    arm_command,
     finger_command,
+    mounted_arm_command,
 )
 from solvers.society.evaluation import HandPlacement
 from solvers.society.plan import GraspPlan, PlanProblem
-
-APPROACH_DISTANCE = 0.05  # [m] the palm backs off this far along its -x axis to approach
-# The VAL II program's approach flange has always used this inverse of the mount (it differs
-# from robot_models.transforms.inverse in the signs of zeros only); kept for identical text.
-_T_PALM_FLANGE = np.linalg.inv(DEFAULT_MOUNT)
 
 
 def plan_id(request_json: str) -> str:
@@ -127,7 +123,12 @@ def plan_grasp(
         fingers = finger_commands(problem.hand, result)
         if fingers is not None:
             hand_commands = hand_command_out(problem.hand.name, fingers)
-    return PlannedGrasp(arm_reach(req, plan_out(pid, req, result)), hand_commands)
+    plan = arm_reach(req, plan_out(pid, req, result))
+    if req.options.simulate is not None:  # the Actuation agent, right after planning
+        from service.simulation import with_simulation
+
+        plan = with_simulation(req, plan, hand_commands, req.options.simulate)
+    return PlannedGrasp(plan, hand_commands)
 
 
 def run_plan(
@@ -138,6 +139,8 @@ def run_plan(
 ) -> Plan:
     """A plan request in, the plan out (wire types). ``progress`` hears of workspace-model
     builds (the first plan of a hand builds them)."""
+    if req.options.simulate is not None:  # needs the hand packets: planned with them
+        return plan_grasp(req, plan_id(req.model_dump_json()), cache_dir, params, progress).plan
     result = conditioning_agent.plan(plan_problem(req, cache_dir, params, progress))
     return arm_reach(req, plan_out(plan_id(req.model_dump_json()), req, result))
 
@@ -151,8 +154,8 @@ def arm_reach(req: PlanRequest, plan: Plan) -> Plan:
     IK is the one the arm's command packet runs, on the same pose."""
     if req.arm is None or plan.hand_pose is None:
         return plan
-    ac = arm_command(
-        load_arm(req.arm), pose_out_to_matrix(plan.hand_pose), approach_distance=APPROACH_DISTANCE
+    ac = mounted_arm_command(
+        load_arm(req.arm), pose_out_to_matrix(plan.hand_pose), mounting_of(req.frames)
     )
     if ac.reachable:
         return plan
@@ -171,7 +174,7 @@ def arm_reach(req: PlanRequest, plan: Plan) -> Plan:
 def run_analysis(req: AnalysisRequest) -> Analysis:
     """Evaluate the grasp the request gives: by points, or by a hand's fingertips."""
     surface = surface_of(req.object)
-    task = task_of(req.task, req.object.mass, req.gravity, req.grip)
+    task = task_of(req.task, object_mass(req.object), req.gravity, req.grip)
     options = solver_options(req.options)
     fingers = [c.finger for c in req.contacts if c.finger is not None]
     if not fingers:
@@ -217,17 +220,28 @@ class Packets:
     approach_flange: Array | None = None
 
 
-def packets(plan: Plan, hand_commands: HandCommandOut | None, arm_name: str) -> Packets:
-    """The stored hand packets, and the arm's for the stored hand pose (the arm is loaded
-    first: an unknown one is a RobotModelError even when the plan has no hand pose)."""
-    arm = load_arm(arm_name)
+def packets(
+    plan: Plan,
+    hand_commands: HandCommandOut | None,
+    arm_name: str | None,
+    frames: Frames | None = None,
+) -> Packets:
+    """The stored hand packets, and with an arm named the arm's for the stored hand pose in
+    the request's ``frames`` (the arm is loaded first: an unknown one is a RobotModelError
+    even when the plan has no hand pose). No arm: no arm packet."""
+    arm = None if arm_name is None else load_arm(arm_name)
     if hand_commands is None or plan.hand_pose is None:
         return Packets(Commands(plan_id=plan.id, arm=None, hand=None))
-    ac = arm_command(arm, pose_out_to_matrix(plan.hand_pose), approach_distance=APPROACH_DISTANCE)
+    if arm is None:
+        return Packets(Commands(plan_id=plan.id, arm=None, hand=hand_commands))
+    mounting = mounting_of(frames)
+    ac = mounted_arm_command(arm, pose_out_to_matrix(plan.hand_pose), mounting)
+    # np.linalg.inv, not transforms.inverse: the VAL II text has always used it (they
+    # differ in the signs of zeros only, which the program prints).
     return Packets(
         Commands(plan_id=plan.id, arm=arm_command_out(ac), hand=hand_commands),
         ac,
-        ac.T_base_approach @ _T_PALM_FLANGE,
+        ac.T_base_approach @ np.linalg.inv(mounting.T_flange_palm),
     )
 
 

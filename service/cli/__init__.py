@@ -13,10 +13,10 @@ import sys
 from collections.abc import Sequence
 from importlib.metadata import version
 
-from service.cli import analyze, batch, compare, figures, models, plan, serve
+from service.cli import analyze, batch, compare, figures, models, plan, serve, simulate
 from service.cli.common import EXIT_BAD_INPUT, EXIT_INTERNAL, bad_input_errors, report_error
 
-COMMANDS = (serve, models, plan, figures, compare, analyze, batch)
+COMMANDS = (serve, models, plan, figures, compare, analyze, batch, simulate)
 
 EPILOG = """examples:
   grasp-society plan examples/fig7_four_fingers.json --out plan.json

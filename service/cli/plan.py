@@ -32,6 +32,11 @@ def add(sub: Any) -> None:
     p.add_argument("--out", help="write the plan to this file instead of stdout")
     p.add_argument("--json", action="store_true", help="errors as JSON on stderr")
     p.add_argument(
+        "--scene",
+        metavar="FILE.glb",
+        help="also write the plan's 3D scene as binary glTF (object, hand, contacts, forces)",
+    )
+    p.add_argument(
         "--hand-urdf",
         metavar="FILE",
         help="plan with this hand's URDF (with --hand-spec; replaces the request's hand)",
@@ -46,6 +51,12 @@ def add(sub: Any) -> None:
         default=[],
         help="where package:// meshes lie (DIR/<pkg>/...); repeatable. Other meshes: "
         "relative to the URDF's folder",
+    )
+    p.add_argument(
+        "--object",
+        metavar="PATH",
+        help="plan on this mesh (STL, OBJ, PLY, GLB; metres unless the request's mesh "
+        "object gives a scale); replaces the request's object, keeping its pose and mass",
     )
     p.set_defaults(run=run)
 
@@ -63,6 +74,9 @@ def run(args: argparse.Namespace) -> int:
 
         name = load_hand_files(args.hand_urdf, args.hand_spec, args.package_dir)
         request = request.model_copy(update={"hand": name})
+    from service.cli.mesh_files import resolve_mesh_file
+
+    request = resolve_mesh_file(request, args.object, args.request)
     check_fingers(request)
     plan = run_plan(request, get_settings().cache_dir, build_parameters(), progress_line)
     text = plan.model_dump_json(indent=2)
@@ -70,6 +84,10 @@ def run(args: argparse.Namespace) -> int:
         write_atomic(Path(args.out), (text + "\n").encode())
     else:
         print(text)
+    if args.scene:
+        from service.scene import scene_glb
+
+        write_atomic(Path(args.scene), scene_glb(request, plan))
     if plan.status in FAILED_PLAN_STATUSES:
         print(f"grasp-society: plan {plan.status}: {plan.message}", file=sys.stderr)
         return EXIT_PLAN_FAILED
