@@ -9,7 +9,10 @@ the plan and its hand packets), then simulated once with the default protocol (o
 approach, guarded close, squeeze, settle 0.5 s, a push of 10 m/s^2 times the mass along
 each of +-x, +-y, +-z for 1 s). One run gives both verdicts: **strict** (every push moves
 the object under 2 cm and turns it under 15 deg) and **DexGraspBench** (under 10 cm, any
-rotation). Prints and writes DIR/results.md and DIR/results.json: hold rates by hand, shape
+rotation). ``--k-tangent`` re-derives the packets with another tangential stiffness (the
+default policy's is 100 N/m) and ``--friction-safety`` plans the suite with another grip
+safety factor (default 1.5): what-ifs for the planner. Prints and writes
+DIR/results.md and DIR/results.json: hold rates by hand, shape
 and finger count, the medians of simulated and wall time per plan, and per plan its status,
 the worst direction and why it failed.
 """
@@ -31,20 +34,56 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+import numpy as np  # noqa: E402
+
 from benchmarks.grasps import HANDS, SHAPES, suite  # noqa: E402
+from robot_models.registry import load_hand  # noqa: E402
 from robot_models.workspace import BuildParameters  # noqa: E402
-from schemas.plan import PlanRequest  # noqa: E402
+from schemas.commands import HandCommandOut  # noqa: E402
+from schemas.plan import Plan, PlanRequest  # noqa: E402
 from service.examples import EXAMPLE_PLANS, examples_dir  # noqa: E402
+from service.mappers.commands import hand_command_out  # noqa: E402
+from service.mappers.geometry import pose_out_to_matrix  # noqa: E402
 from service.planning import plan_grasp, plan_id  # noqa: E402
 from service.settings import get_settings  # noqa: E402
 from service.simulation import run_simulation  # noqa: E402
+from solvers.society.commands import finger_command  # noqa: E402
 
 
-def run_one(name: str, req: PlanRequest, cache: Path, params: BuildParameters) -> dict:
+def restiffened(plan: Plan, k_tangent: float) -> HandCommandOut | None:
+    """The plan's hand packets with another tangential stiffness (k_n = max(400, k_t))."""
+    if plan.hand is None or plan.hand_pose is None:
+        return None
+    hand = load_hand(plan.hand)
+    T = pose_out_to_matrix(plan.hand_pose)
+    joints = {fo.name: fo.joints for fo in plan.fingers}
+    out = []
+    for c in plan.contacts:
+        if c.finger is None:
+            continue
+        q = np.array([joints[c.finger][j] for j in hand.finger(c.finger).joint_names])
+        force = None if None in c.force else np.array(c.force, dtype=float)
+        k_n = max(400.0, k_tangent)
+        out.append(
+            finger_command(hand, c.finger, q, T, c.position, c.normal, force, k_n, k_tangent)
+        )
+    return hand_command_out(hand.name, out)
+
+
+def run_one(
+    name: str,
+    req: PlanRequest,
+    cache: Path,
+    params: BuildParameters,
+    k_tangent: float | None = None,
+) -> dict:
     t0 = time.perf_counter()
     planned = plan_grasp(req, plan_id(req.model_dump_json()), cache, params)
     plan_s = time.perf_counter() - t0
-    sim = run_simulation(req, planned.plan, planned.hand_commands)
+    packets = planned.hand_commands
+    if k_tangent is not None:
+        packets = restiffened(planned.plan, k_tangent)
+    sim = run_simulation(req, planned.plan, packets)
     worst = max(sim.directions, key=lambda d: d.displacement, default=None)
     return {
         "name": name,
@@ -133,6 +172,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-examples", action="store_true", help="the suite only")
     ap.add_argument("--cache-dir", default=None, help="workspace models (default: settings)")
     ap.add_argument("--samples", type=int, default=None, help="workspace samples per finger")
+    ap.add_argument(
+        "--k-tangent",
+        type=float,
+        default=None,
+        help="[N/m] re-derive the packets with this tangential stiffness (a what-if)",
+    )
+    ap.add_argument(
+        "--friction-safety",
+        type=float,
+        default=None,
+        help="plan every request with this grip.friction_safety (a what-if; default 1.5)",
+    )
     args = ap.parse_args(argv)
     settings = get_settings()
     cache = Path(args.cache_dir) if args.cache_dir else settings.cache_dir
@@ -145,7 +196,10 @@ def main(argv: list[str] | None = None) -> int:
     rows, examples = [], []
     requests = suite(args.seed, args.quick)
     for k, (name, req) in enumerate(requests):
-        rows.append(run_one(name, req, cache, params))
+        if args.friction_safety is not None:
+            grip = req.grip.model_copy(update={"friction_safety": args.friction_safety})
+            req = req.model_copy(update={"grip": grip})
+        rows.append(run_one(name, req, cache, params, args.k_tangent))
         r = rows[-1]
         print(
             f"[{k + 1}/{len(requests)}] {name}: {r['status']}, {r['wall_s']:.1f} s",
@@ -155,9 +209,17 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_examples:
         for name in EXAMPLE_PLANS:
             doc = (examples_dir() / f"{name}.json").read_text()
-            examples.append(run_one(name, PlanRequest.model_validate_json(doc), cache, params))
+            req = PlanRequest.model_validate_json(doc)
+            examples.append(run_one(name, req, cache, params, args.k_tangent))
             print(f"{name}: {examples[-1]['status']}", file=sys.stderr, flush=True)
-    doc = {"seed": args.seed, "quick": args.quick, "rows": rows, "examples": examples}
+    doc = {
+        "seed": args.seed,
+        "quick": args.quick,
+        "k_tangent": args.k_tangent,
+        "friction_safety": args.friction_safety,
+        "rows": rows,
+        "examples": examples,
+    }
     (out / "results.json").write_text(json.dumps(doc, indent=2))
     md = markdown(rows, examples)
     (out / "results.md").write_text(md)
