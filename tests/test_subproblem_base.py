@@ -135,10 +135,13 @@ def test_ik_step_data_inspects_too() -> None:
     J, e, q = np.eye(2), np.array([1.0, -1.0]), np.zeros(2)
     lo, hi = -np.ones(2), np.ones(2)
     sol = ik.step(J, e, q, lo, hi, 0.1, 1e-6)  # the unconstrained step leaves the box
-    assert sol.info.solver == "osqp"
+    assert sol.info.solver == "active-set"  # the exact box QP, no solver call
+    qp = ik.step(J, e, q, lo, hi, 0.1, 1e-6, closed_form=False)
+    assert qp.info.solver == "osqp"
     problem = ik.inspect(sol.data)
     problem.solve(solver="CLARABEL")
-    np.testing.assert_allclose(problem.variables()[0].value, [0.1, -0.1], atol=1e-6)
+    for x in (problem.variables()[0].value, sol.x, qp.x):
+        np.testing.assert_allclose(x, [0.1, -0.1], atol=1e-6)
 
 
 def test_the_paper_model_is_not_one_problem() -> None:
