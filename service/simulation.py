@@ -15,7 +15,7 @@ from schemas.commands import HandCommandOut
 from schemas.plan import Plan, PlanRequest
 from schemas.simulation import Simulation, SimulationOptions
 from service.mappers.commands import hand_command_out
-from service.mappers.geometry import pose_out_to_matrix, surface_of
+from service.mappers.geometry import object_mass, pose_out_to_matrix, surface_of
 from service.mappers.simulation import finger_commands_of, options_of, simulation_out
 from solvers.society.actuation_agent import simulate, simulate_fingertips
 from solvers.society.commands import finger_command
@@ -51,7 +51,7 @@ def _result(
 ) -> SimulationResult:
     o = options_of(options)
     surface = surface_of(req.object)
-    mass = req.object.mass
+    mass = object_mass(req.object)  # a mesh's from its density or its stored mass
     if plan.hand is None:
         if not plan.contacts or any(None in c.force for c in plan.contacts):
             forces = None
