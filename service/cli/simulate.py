@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from schemas.plan import Plan, PlanRequest
     from schemas.simulation import SimulationOptions
     from service.cli.common import UsageError
+    from service.cli.mesh_files import resolve_mesh_file
     from service.planning import check_fingers, plan_grasp, plan_id
     from service.settings import get_settings
     from service.simulation import plan_hand_commands, run_simulation
@@ -56,10 +57,10 @@ def run(args: argparse.Namespace) -> int:
         if args.request is None:
             raise UsageError("PLAN is a plan: give the request it was planned from (--request)")
         plan = load_request(args.plan, Plan)
-        request = load_request(args.request, PlanRequest)
+        request = resolve_mesh_file(load_request(args.request, PlanRequest), None, args.request)
         hand = plan_hand_commands(plan)
     else:
-        request = load_request(args.plan, PlanRequest)
+        request = resolve_mesh_file(load_request(args.plan, PlanRequest), None, args.plan)
         check_fingers(request)
         pid = plan_id(request.model_dump_json())
         planned = plan_grasp(
