@@ -114,3 +114,26 @@ def test_screening_ranks_as_the_exact_error() -> None:
     exact, loose = agent.model.error(state), agent.model.screen_error(state)
     assert loose.info.iterations < exact.info.iterations
     assert loose.error == pytest.approx(exact.error, rel=1e-3)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_task_error_scatter_writes_what_the_block_writes_do(seed: int) -> None:
+    """The task-error SOCP's data in one scatter solves to the block-by-block writes' result."""
+    import dataclasses
+
+    from solvers.subproblems.task import task_set
+    from solvers.subproblems.task_error import TaskError
+    from tests.contacts import random_system
+
+    rng = np.random.default_rng(seed)
+    system = random_system(rng, 3)
+    tasks = task_set([1.0] * 6)
+    fast = TaskError(system.shape_key, tasks.size)
+    slow = TaskError(system.shape_key, tasks.size)
+    assert fast.program.scatter is not None
+    slow._program = dataclasses.replace(slow.program, scatter=None)
+    for _ in range(2):  # the second solve re-writes the data in place
+        a, b = fast.solve(system, tasks), slow.solve(system, tasks)
+        np.testing.assert_allclose(a.residuals, b.residuals, atol=1e-12)
+        np.testing.assert_allclose(a.forces, b.forces, atol=1e-12)
+        system = random_system(rng, 3)

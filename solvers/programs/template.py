@@ -67,6 +67,21 @@ class SparseTemplate:
         v = np.asarray(values, dtype=float).reshape(shape).ravel()
         self._values[s] = v if keep is None else v[keep]
 
+    def positions(self, block_ids: list[int]) -> NDArray[np.int64]:
+        """Where the blocks' values lie in the value vector, block after block (each row-major,
+        untriangular blocks only): ``set_many`` writes them all in one scatter."""
+        out = []
+        for b in block_ids:
+            s, _, keep = self._slices[b]
+            if keep is not None:
+                raise ValueError("positions of a triangular block")
+            out.append(np.arange(s.start, s.stop))
+        return np.concatenate(out) if out else np.zeros(0, np.int64)
+
+    def set_many(self, positions: NDArray[np.int64], values: Array) -> None:
+        """Write many blocks' values at once, at ``positions`` from ``positions``."""
+        self._values[positions] = values
+
     def get(self, block_id: int) -> Array:
         """A block's current dense values (zeros outside a triangular block's kept part)."""
         s, shape, keep = self._slices[block_id]

@@ -28,7 +28,7 @@ import numpy as np
 
 from robot_models.arrays import Array
 from solvers.errors import SubproblemError
-from solvers.programs.conic import ConicProgram
+from solvers.programs.conic import ConicProgram, ConicSolution
 from solvers.programs.cvx import solve_cvxpy
 from solvers.programs.status import SolveInfo, SolverOptions, worst_status
 from solvers.subproblems.capability import WrenchCapability
@@ -36,6 +36,7 @@ from solvers.subproblems.contact_system import ContactSystem, as_shape_key
 from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
 from solvers.subproblems.subproblem import Subproblem
 from solvers.subproblems.task import TaskSet
+from solvers.subproblems.task_error_scatter import TaskErrorScatter
 
 ERROR_MODELS = ("socp", "paper")
 
@@ -90,6 +91,7 @@ class TaskErrorProgram:
     s_blocks: tuple[int, ...]
     g_blocks: tuple[tuple[int, ...], ...]
     force_sets: tuple[DirectForceSet, ...]
+    scatter: TaskErrorScatter | None = None  # ellipsoid sets: all data in one write
 
 
 @dataclass(frozen=True)
@@ -160,9 +162,13 @@ class TaskError(Subproblem[TaskErrorData, TaskErrorResult, TaskErrorProgram, Tas
             g_blocks.append(tuple(p.a_block(r + 1, k * 3 * n + 3 * i, (6, 3)) for i in range(n)))
         force_sets = tuple(DirectForceSet(p, k * 3 * n, self.shape_key) for k in range(K))
         p.finalize()
+        scatter = None
+        if self.shape_key.kind == "ellipsoid":
+            scatter = TaskErrorScatter.of(p, s_blocks, g_blocks, force_sets, rows)
         p.q[K * 3 * n :] = 1.0
         p.q[0 : K * 3 * n : 3] = self.reg  # every f_n
-        return TaskErrorProgram(p, tuple(rows), tuple(s_blocks), tuple(g_blocks), force_sets)
+        prog = TaskErrorProgram(p, tuple(rows), tuple(s_blocks), tuple(g_blocks), force_sets)
+        return replace(prog, scatter=scatter)
 
     def solve_direct(self, data: TaskErrorData) -> TaskErrorResult:
         if self._capability is not None:
@@ -170,6 +176,11 @@ class TaskError(Subproblem[TaskErrorData, TaskErrorResult, TaskErrorProgram, Tas
         prog = self.program
         p, system, tasks = prog.program, data.system, data.tasks
         n, K = self.n, self.K
+        if prog.scatter is not None:  # the ellipsoid sets: every block in one scatter
+            p.A.set_many(prog.scatter.a_positions, prog.scatter.a_values(system, K))
+            p.b[prog.scatter.b_positions] = tasks.wrenches.ravel()
+            sol = p.solve(self.options)
+            return self._solved(data, sol)
         for k in range(K):
             p.set_a(prog.s_blocks[k], [[-1.0]])
             for i in range(n):
@@ -178,7 +189,10 @@ class TaskError(Subproblem[TaskErrorData, TaskErrorResult, TaskErrorProgram, Tas
             p.b[r] = 0.0
             p.b[r + 1 : r + 7] = tasks.wrenches[k]
             prog.force_sets[k].set(system)
-        sol = p.solve(self.options)
+        return self._solved(data, p.solve(self.options))
+
+    def _solved(self, data: TaskErrorData, sol: ConicSolution) -> TaskErrorResult:
+        prog, n, K = self.program, self.n, self.K
         forces = sol.x[: K * 3 * n].reshape(K, n, 3)
         duals = np.array([sol.z[r + 1 : r + 7] for r in prog.rows])
         res = self._result(data, forces, duals, sol.info.objective, sol.info)
