@@ -9,9 +9,10 @@ the plan and its hand packets), then simulated once with the default protocol (o
 approach, guarded close, squeeze, settle 0.5 s, a push of 10 m/s^2 times the mass along
 each of +-x, +-y, +-z for 1 s). One run gives both verdicts: **strict** (every push moves
 the object under 2 cm and turns it under 15 deg) and **DexGraspBench** (under 10 cm, any
-rotation). ``--k-tangent`` re-derives the packets with another tangential stiffness (the
-default policy's is 100 N/m) and ``--friction-safety`` plans the suite with another grip
-safety factor (default 1.5): what-ifs for the planner. Prints and writes
+rotation). ``--k-tangent`` re-derives the packets with one fixed tangential stiffness (the
+default policy sizes it per contact: max(100, 2 f_n / (R + r)) N/m, solvers/society/commands.py),
+``--friction-safety`` and ``--min-normal-force`` plan the suite with another grip safety
+factor (default 1.5) or minimum normal force (default 1 N): what-ifs for the planner. Prints and writes
 DIR/results.md and DIR/results.json: hold rates by hand, shape
 and finger count, the medians of simulated and wall time per plan, and per plan its status,
 the worst direction and why it failed.
@@ -184,6 +185,12 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="plan every request with this grip.friction_safety (a what-if; default 1.5)",
     )
+    ap.add_argument(
+        "--min-normal-force",
+        type=float,
+        default=None,
+        help="[N] plan every request with this grip.min_normal_force (a what-if; default 1)",
+    )
     args = ap.parse_args(argv)
     settings = get_settings()
     cache = Path(args.cache_dir) if args.cache_dir else settings.cache_dir
@@ -196,9 +203,13 @@ def main(argv: list[str] | None = None) -> int:
     rows, examples = [], []
     requests = suite(args.seed, args.quick)
     for k, (name, req) in enumerate(requests):
+        update = {}
         if args.friction_safety is not None:
-            grip = req.grip.model_copy(update={"friction_safety": args.friction_safety})
-            req = req.model_copy(update={"grip": grip})
+            update["friction_safety"] = args.friction_safety
+        if args.min_normal_force is not None:
+            update["min_normal_force"] = args.min_normal_force
+        if update:
+            req = req.model_copy(update={"grip": req.grip.model_copy(update=update)})
         rows.append(run_one(name, req, cache, params, args.k_tangent))
         r = rows[-1]
         print(
@@ -217,6 +228,7 @@ def main(argv: list[str] | None = None) -> int:
         "quick": args.quick,
         "k_tangent": args.k_tangent,
         "friction_safety": args.friction_safety,
+        "min_normal_force": args.min_normal_force,
         "rows": rows,
         "examples": examples,
     }

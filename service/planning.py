@@ -31,6 +31,7 @@ from solvers.society.analysis import analyze_hand, analyze_points
 from solvers.society.commands import (
     ArmCommand,
     FingerCommand,
+    contact_curvature,
     finger_command,
     mounted_arm_command,
 )
@@ -103,6 +104,7 @@ def finger_commands(hand: Hand, result: GraspPlan) -> tuple[FingerCommand, ...] 
                 np.array(c.position, dtype=float),
                 np.array(c.normal, dtype=float),
                 force,
+                curvature=contact_curvature(c.point.shape_operator),
             )
         )
     return tuple(out)

@@ -45,15 +45,48 @@ def test_hand_packets_from_the_domain_plan_equal_those_rebuilt_from_its_wire_for
     thumb_index,
 ) -> None:
     """The packets computed at plan time from contact reports and joints are, number for
-    number, those an older plan gets rebuilt from its served JSON."""
+    number, those an older plan gets rebuilt from its served JSON, but for the tangential
+    stiffness: the wire form has no curvature, so the rebuilt packet keeps the 100 N/m floor
+    (and its x_cmd follows its own K)."""
     req, result, wire = thumb_index
     hand = load_hand(req.hand)
     fingers = planning.finger_commands(hand, result)
     assert fingers is not None and [f.name for f in fingers] == ["thumb", "index"]
     fresh = hand_command_out(hand.name, fingers)
-    assert fresh == planning.legacy_hand_commands(wire)
+    legacy = planning.legacy_hand_commands(wire)
+    assert legacy is not None
+    for a, b in zip(fresh.fingers, legacy.fingers, strict=True):
+        same = {"name", "contact", "phalange_orientation", "force", "joints"}
+        assert a.model_dump(include=same) == b.model_dump(include=same)
     assert hand_commands_of(stored_hand_commands(fresh)) == fresh  # stored exactly
     assert hand_commands_of(stored_hand_commands(None)) is None
+
+
+def test_packet_tangential_stiffness_follows_the_rolling_loss(thumb_index) -> None:
+    """Each packet's K = k_n n n' + k_t (I - n n') with k_t = max(100, 2 f_n / (R + r)),
+    R the cylinder's radius on its side (a plane on its caps: R = inf), r the fingertip
+    radius, f_n the commanded normal force, k_n = max(400, k_t); K (x_cmd - contact) = f.
+    Computed here from the request's cylinder, not from the surface's shape operator."""
+    req, result, _ = thumb_index
+    hand = load_hand(req.hand)
+    fingers = planning.finger_commands(hand, result)
+    assert fingers is not None
+    obj = req.object
+    centre = np.array(obj.pose.position)
+    T = np.array(result.state.T_world_palm)
+    for fc, c in zip(fingers, result.evaluation.contacts, strict=True):
+        p = np.array(c.position) - centre  # the cylinder's axis is the world z (identity pose)
+        on_side = abs(np.hypot(p[0], p[1]) - obj.radius) < 1e-6
+        r = hand.finger(fc.name).tip_radius
+        n = T[:3, :3].T @ np.array(c.normal)
+        assert fc.force is not None
+        fn = abs(float(fc.force @ n))
+        loss = fn / (obj.radius + r) if on_side else 0.0
+        k_t = max(100.0, 2.0 * loss)
+        k_n = max(400.0, k_t)
+        K = k_n * np.outer(n, n) + k_t * (np.eye(3) - np.outer(n, n))
+        np.testing.assert_allclose(fc.stiffness, K, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(fc.stiffness @ (fc.x_cmd - fc.contact), fc.force, atol=1e-9)
 
 
 def test_a_contact_without_grip_force_is_commanded_no_force(thumb_index) -> None:

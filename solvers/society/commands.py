@@ -10,9 +10,16 @@ optimization, the commanded position x_cmd = contact + K^-1 f (so K (x_cmd - con
 and the joint angles.
 
 Stiffness policy: stiff along the contact normal (``k_normal``, default 400 N/m), compliant
-in the tangent plane (``k_tangent``, default 100 N/m): K = k_n n n' + k_t (I - n n'). It
-is symmetric positive definite, so x_cmd exists; the stiff normal holds the squeeze, the
-soft tangent directions let the fingertip settle on the surface during the guarded move.
+in the tangent plane: K = k_n n n' + k_t (I - n n'). It is symmetric positive definite, so
+x_cmd exists; the stiff normal holds the squeeze, the compliant tangent directions let the
+fingertip settle on the surface during the guarded move. The tangential stiffness is sized
+per contact (``tangent_stiffness``): a fingertip of radius r pressing with f_n on a surface
+whose largest principal curvature there is kappa = 1 / R rolls, and the contact loses
+f_n / (R + r) = f_n kappa / (1 + kappa r) of its sideways stiffness (0 on a plane or a
+concave patch). k_t is ``TANGENT_MARGIN`` (2) times that loss, so at least half of the
+commanded tangential stiffness remains while pressing, and never below ``K_TANGENT_MIN``
+(100 N/m, the earlier fixed value). Where 2 f_n / (R + r) exceeds k_normal the normal is
+raised to k_t (K isotropic): the normal is never softer than the tangent.
 """
 
 from __future__ import annotations
@@ -83,6 +90,11 @@ class FingerCommand:
     joints: dict[str, float]
 
 
+K_NORMAL = 400.0  # [N/m] along the contact normal
+K_TANGENT_MIN = 100.0  # [N/m] the least tangential stiffness (the earlier fixed value)
+TANGENT_MARGIN = 2.0  # k_t >= this multiple of the rolling loss f_n / (R + r)
+
+
 def stiffness(normal: ArrayLike, k_normal: float = 400.0, k_tangent: float = 100.0) -> Array:
     """K = k_n n n' + k_t (I - n n') [N/m] for a unit normal n."""
     if not (k_normal > 0 and k_tangent > 0):
@@ -93,6 +105,36 @@ def stiffness(normal: ArrayLike, k_normal: float = 400.0, k_tangent: float = 100
     return np.asarray(k_normal * N + k_tangent * (np.eye(3) - N))
 
 
+def contact_curvature(shape_operator: ArrayLike) -> float:
+    """The largest principal curvature kappa = 1 / R [1/m] of a surface point from its shape
+    operator S (dn = S dp, outward normal): 0 on a plane, > 0 convex, < 0 concave."""
+    S = np.asarray(shape_operator, float)
+    S = 0.5 * (S + S.T)
+    k = float(np.max(np.linalg.eigvalsh(S)))
+    return k if np.isfinite(k) else 0.0
+
+
+def rolling_loss(normal_force: float, curvature: float, tip_radius: float) -> float:
+    """f_n / (R + r) [N/m] = f_n kappa / (1 + kappa r): the sideways stiffness a fingertip of
+    radius r pressing with f_n loses on a surface of curvature kappa = 1 / R (0 where the
+    surface is flat or concave, kappa <= 0)."""
+    k, r, fn = float(curvature), float(tip_radius), abs(float(normal_force))
+    if not (k > 0 and np.isfinite(fn)):
+        return 0.0
+    return fn * k / (1.0 + k * max(r, 0.0))
+
+
+def tangent_stiffness(
+    normal_force: float,
+    curvature: float,
+    tip_radius: float,
+    k_min: float = K_TANGENT_MIN,
+    margin: float = TANGENT_MARGIN,
+) -> float:
+    """k_t = max(k_min, margin f_n / (R + r)) [N/m] (``rolling_loss``)."""
+    return max(float(k_min), float(margin) * rolling_loss(normal_force, curvature, tip_radius))
+
+
 def finger_command(
     hand: Hand,
     finger: str,
@@ -101,9 +143,14 @@ def finger_command(
     contact_world: ArrayLike,
     normal_world: ArrayLike,
     force_world: ArrayLike | None,
-    k_normal: float = 400.0,
-    k_tangent: float = 100.0,
+    k_normal: float = K_NORMAL,
+    k_tangent: float | None = None,
+    curvature: float = 0.0,
 ) -> FingerCommand:
+    """One finger's packet. ``k_tangent`` None: the policy's ``tangent_stiffness`` from the
+    commanded normal force, the surface's ``curvature`` [1/m] at the contact (largest
+    principal; 0: a plane) and the fingertip radius, with the normal raised to it where it
+    would exceed ``k_normal``; a number: that tangential stiffness, fixed."""
     f = hand.finger(finger)
     q = np.asarray(q, float)
     T_palm_world = inverse(np.asarray(T_world_palm, float))
@@ -111,6 +158,10 @@ def finger_command(
     contact = R @ np.asarray(contact_world, float) + T_palm_world[:3, 3]
     normal = R @ np.asarray(normal_world, float)
     force = None if force_world is None else R @ np.asarray(force_world, float)
+    if k_tangent is None:
+        fn = 0.0 if force is None else float(force @ normal) / float(np.linalg.norm(normal))
+        k_tangent = tangent_stiffness(fn, curvature, f.tip_radius)
+        k_normal = max(k_normal, k_tangent)
     K = stiffness(normal, k_normal, k_tangent)
     return FingerCommand(
         finger,
