@@ -5,7 +5,6 @@ event loop; one name rule for every name."""
 
 from __future__ import annotations
 
-import asyncio
 import copy
 import json
 import re
@@ -419,16 +418,40 @@ def test_the_upload_quota(server) -> None:
         assert httpx.delete(server.url + f"/v1/models/hands/{name}").status_code == 204
 
 
-def test_a_build_over_its_memory_limit_is_refused() -> None:
-    """The build worker's memory limit holds: a budget of 1 MiB cannot build a hand."""
-    from service.problems import ProblemError
-    from service.uploads import build
+BUILD_UNDER_1_MIB = """
+import asyncio, json
+from service.limits import UploadLimits
+from service.problems import ProblemError
+from service.uploads import build
+from tests.test_hostile_inputs import hand_urdf, spec
 
-    limits = UploadLimits(build_memory_bytes=2**20)
-    mapping = {**spec("tight", 1), "kind": "hand", "urdf": "tight.urdf"}
-    with pytest.raises(ProblemError) as info:
-        asyncio.run(build(hand_urdf(1, 4), mapping, limits))
-    assert info.value.status == 422 and "MiB" in str(info.value.detail)
+mapping = {**spec("tight", 1), "kind": "hand", "urdf": "tight.urdf"}
+try:
+    asyncio.run(build(hand_urdf(1, 4), mapping, UploadLimits(build_memory_bytes=2**20)))
+    print(json.dumps({"raised": False}))
+except ProblemError as exc:
+    print(json.dumps({"raised": True, "status": exc.status, "detail": str(exc.detail)}))
+"""
+
+
+def test_a_build_over_its_memory_limit_is_refused() -> None:
+    """The build worker's memory limit holds: a budget of 1 MiB cannot build a hand. In a
+    fresh interpreter, as in a server: a fork server that other tests have started in this
+    process with the planner preloaded would let a tiny build fit in memory it already has."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parent.parent
+    out = subprocess.run(
+        [sys.executable, "-c", BUILD_UNDER_1_MIB],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["raised"] and got["status"] == 422 and "MiB" in got["detail"]
 
 
 def test_the_limits_fit_the_wire() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import subprocess
 import sys
@@ -355,14 +356,17 @@ def test_a_dying_worker_fails_its_job_and_the_pool_survives(tmp_path, workspace_
         r = httpx.post(s.url + "/v1/plans", json=doc, headers={"Prefer": "respond-async"})
         loc = r.headers["location"]
         assert s.proc is not None
-        workers: list[int] = []
-        for _ in range(100):
-            workers = _workers_of(s.proc.pid)
-            if workers:
+        for _ in range(2400):  # the job runs once its hand's workspace models are built
+            if httpx.get(s.url + loc).json().get("state") == "running":
                 break
             time.sleep(0.05)
+        # Every worker process the server has (warm plan workers, model processes): the one
+        # planning this job among them.
+        workers = _workers_of(s.proc.pid)
         assert workers, "no worker process found"
-        os.kill(workers[0], signal.SIGKILL)
+        for pid in workers:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
         for _ in range(100):
             g = httpx.get(s.url + loc)
             if g.status_code != 202:
