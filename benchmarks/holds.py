@@ -10,12 +10,12 @@ approach, guarded close, squeeze, settle 0.5 s, a push of 10 m/s^2 times the mas
 each of +-x, +-y, +-z for 1 s). One run gives both verdicts: **strict** (every push moves
 the object under 2 cm and turns it under 15 deg) and **DexGraspBench** (under 10 cm, any
 rotation). ``--k-tangent`` re-derives the packets with one fixed tangential stiffness (the
-default policy sizes it per contact: max(100, 2 f_n / (R + r)) N/m, solvers/society/commands.py),
-``--friction-safety`` and ``--min-normal-force`` plan the suite with another grip safety
-factor (default 1.5) or minimum normal force (default 1 N): what-ifs for the planner. Prints and writes
-DIR/results.md and DIR/results.json: hold rates by hand, shape
-and finger count, the medians of simulated and wall time per plan, and per plan its status,
-the worst direction and why it failed.
+default policy sizes it per contact: max(100, 2 f_n / (R + r)) N/m,
+solvers/society/commands.py), ``--friction-safety`` and ``--min-normal-force`` plan the
+suite with another grip safety factor (default 1.5) or minimum normal force (default 1 N):
+what-ifs for the planner. Prints and writes DIR/results.md and DIR/results.json: hold rates
+by hand, shape and finger count, the medians of simulated and wall time per plan, and per
+plan its status, the worst direction and why it failed.
 """
 
 from __future__ import annotations
