@@ -1,4 +1,4 @@
-"""grasp-society's Python face: plan a grasp, analyze one, load the models.
+"""grasp-society's Python face: plan a grasp, analyze one, simulate one, load the models.
 
     >>> import grasp_society as gs
     >>> plan = gs.plan("examples/fig7_four_fingers.json")  # a path, JSON, a dict, a PlanRequest
@@ -18,6 +18,7 @@ from grasp_society.api import (
     load_arm,
     load_hand,
     plan,
+    simulate,
 )
 from schemas.analysis import Analysis, AnalysisRequest
 from schemas.plan import Plan, PlanRequest
@@ -34,4 +35,5 @@ __all__ = [
     "load_arm",
     "load_hand",
     "plan",
+    "simulate",
 ]

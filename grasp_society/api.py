@@ -17,6 +17,7 @@ from robot_models.registry import load_hand as _load_hand
 from robot_models.workspace import BuildParameters
 from schemas.analysis import Analysis, AnalysisRequest
 from schemas.plan import Plan, PlanRequest
+from schemas.simulation import Simulation
 from service.errors import InvalidRequestError
 from service.examples import EXAMPLE_PLANS, examples_dir
 from service.settings import get_settings
@@ -81,6 +82,26 @@ def analyze(request: AnalysisRequest | Source) -> Analysis:
     req = _request(request, AnalysisRequest)
     try:
         return run_analysis(req)
+    except (InvalidRequestError, RobotModelError) as exc:
+        raise InvalidRequest(str(exc)) from None
+
+
+def simulate(
+    request: PlanRequest | Source,
+    planned: Plan | None = None,
+    options: Mapping[str, Any] | None = None,
+) -> Simulation:
+    """Execute a plan in physics (MuJoCo: docs/physics.md) and say whether it holds under
+    gravity and the six pushes; ``planned`` None plans ``request`` first. ``options`` are
+    the ``SimulationOptions`` fields (thresholds, push, times)."""
+    from schemas.simulation import SimulationOptions
+    from service.simulation import plan_hand_commands, run_simulation
+
+    req = _request(request, PlanRequest)
+    p = plan(req) if planned is None else planned
+    opts = _request(dict(options or {}), SimulationOptions)
+    try:
+        return run_simulation(req, p, plan_hand_commands(p), opts)
     except (InvalidRequestError, RobotModelError) as exc:
         raise InvalidRequest(str(exc)) from None
 
