@@ -70,6 +70,8 @@ def main() -> None:
     server.start()
     try:
         url, n = server.url, args.plans
+        while httpx.get(url + "/healthz").json()["status"] != "ok":  # the warm-up builds
+            time.sleep(0.5)
         over_http(url, requests(args.example, 2, 10_000), 2)  # warm both workers (and builds)
         in_process(requests(args.example, 2, 20_000), cache)  # warm this process
         local = in_process(requests(args.example, n, 0), cache)

@@ -134,6 +134,16 @@ SECTIONS = [
         "shapes. Targets (issue 14): force closure on at least 80 % of the pairs that fit; a "
         "projection under 50 us on a 10k-face mesh.",
     ),
+    (
+        "New plans over HTTP: the warm plan workers",
+        "http_plans.py",
+        ["--plans", "16"],
+        "Distinct Fig. 5 requests (each a new plan id: the friction differs by 1e-6 steps) "
+        "planned in this process and POSTed synchronously to a live server on loopback with 2 "
+        "warm plan workers (`service/plan_pool.py`: models kept between plans), once the "
+        "server's workspace warm-up is done. Overhead: the difference of the medians. Targets "
+        "(issue 15): at most 10 ms overhead, at least 20 distinct plans/s from 2 clients.",
+    ),
 ]
 
 
