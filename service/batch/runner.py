@@ -9,12 +9,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from service.errors import FailureKind
-
-if TYPE_CHECKING:
-    from robot_models.workspace import WorkspaceModel
 
 # What a worker imports before its first task (a fork server preloads them once).
 PLANNER_MODULES = (
@@ -74,38 +70,19 @@ class PlanRunner:
             add_spec_dir(Path(config.uploads_dir))
         self.config, self.worker = config, worker
         self.params = BuildParameters(resolution=config.resolution, samples=config.samples)
-        self._workspaces: dict[tuple[str, str], WorkspaceModel] = {}
-
-    def workspace(self, hand_name: str, finger: str) -> WorkspaceModel:
-        """The finger's workspace model, from this worker's memory after the first load."""
-        from robot_models.registry import load_hand
-        from robot_models.workspace import load_or_build
-
-        key = (hand_name, finger)
-        model = self._workspaces.get(key)
-        if model is None:
-            hand = load_hand(hand_name)
-            model = load_or_build(hand, finger, self.config.cache_dir, self.params)
-            self._workspaces[key] = model
-        return model
 
     def plan(self, plan_id: str, request_json: str) -> tuple[str, str | None]:
-        """The plan's JSON (exactly what ``service.planning.run_plan`` gives) and, with
-        ``simulate``, its simulation's (``service.simulation.run_simulation``)."""
-        from robot_models.registry import load_hand
+        """The plan's JSON (``service.planning.run_plan``: the workspace models stay loaded
+        in this process between tasks) and, with ``simulate``, its simulation's
+        (``service.simulation.run_simulation``)."""
         from schemas.plan import PlanRequest
-        from service.mappers.geometry import surface_of
-        from service.mappers.plan import plan_out, plan_problem_of
-        from service.planning import arm_reach, check_fingers
-        from solvers.society import conditioning_agent
+        from service.planning import check_fingers, run_plan
 
         req = PlanRequest.model_validate_json(request_json)
         check_fingers(req)
-        hand = load_hand(req.hand) if req.hand is not None else None
-        workspaces = {} if hand is None else {f: self.workspace(hand.name, f) for f in req.fingers}
-        problem = plan_problem_of(req, surface_of(req.object), hand, workspaces)
-        result = conditioning_agent.plan(problem)
-        plan = arm_reach(req, plan_out(plan_id, req, result))
+        plan = run_plan(req, Path(self.config.cache_dir), self.params, lambda f, m: None)
+        if plan.id != plan_id:  # the batch keys a request by the same hash
+            raise RuntimeError(f"plan id {plan.id} is not the batch's {plan_id}")
         if not self.config.simulate:
             return plan.model_dump_json(), None
         from service.simulation import plan_hand_commands, run_simulation
