@@ -250,17 +250,6 @@ def packets(
 def legacy_hand_commands(plan: Plan) -> HandCommandOut | None:
     """The hand packets of a plan stored before packets were kept beside plans, rebuilt from
     its wire form (joints by name, a null force as 0); new plans never come here."""
-    if plan.hand is None or plan.hand_pose is None:
-        return None
-    hand = load_hand(plan.hand)
-    T = pose_out_to_matrix(plan.hand_pose)
-    joints = {fo.name: fo.joints for fo in plan.fingers}
-    fingers = []
-    for c in plan.contacts:
-        if c.finger is None:
-            continue
-        f = hand.finger(c.finger)
-        q = np.array([joints[c.finger][j] for j in f.joint_names])
-        force = np.array([0.0 if x is None else x for x in c.force])
-        fingers.append(finger_command(hand, c.finger, q, T, c.position, c.normal, force))
-    return hand_command_out(hand.name, fingers)
+    from service.wire_packets import hand_commands_from_wire
+
+    return hand_commands_from_wire(plan, null_force="zero")

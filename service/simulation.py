@@ -14,11 +14,10 @@ from robot_models.registry import load_hand
 from schemas.commands import HandCommandOut
 from schemas.plan import Plan, PlanRequest
 from schemas.simulation import Simulation, SimulationOptions
-from service.mappers.commands import hand_command_out
 from service.mappers.geometry import object_mass, pose_out_to_matrix, surface_of
 from service.mappers.simulation import finger_commands_of, options_of, simulation_out
+from service.wire_packets import hand_commands_from_wire
 from solvers.society.actuation_agent import simulate, simulate_fingertips
-from solvers.society.commands import finger_command
 from solvers.society.physics.types import SimulationResult
 
 
@@ -30,20 +29,7 @@ def simulation_id(plan_id: str, options: SimulationOptions) -> str:
 def plan_hand_commands(plan: Plan) -> HandCommandOut | None:
     """The hand packets of a plan from its wire form (what ``plan_grasp`` keeps beside a
     plan; a null force stays null: stiffness only)."""
-    if plan.hand is None or plan.hand_pose is None:
-        return None
-    hand = load_hand(plan.hand)
-    T = pose_out_to_matrix(plan.hand_pose)
-    joints = {fo.name: fo.joints for fo in plan.fingers}
-    fingers = []
-    for c in plan.contacts:
-        if c.finger is None:
-            continue
-        f = hand.finger(c.finger)
-        q = np.array([joints[c.finger][j] for j in f.joint_names])
-        force = None if None in c.force else np.array(c.force, dtype=float)
-        fingers.append(finger_command(hand, c.finger, q, T, c.position, c.normal, force))
-    return hand_command_out(hand.name, fingers)
+    return hand_commands_from_wire(plan, null_force="none")
 
 
 def _result(
