@@ -147,30 +147,25 @@ class HandSites(Holding):
             self._sigma_ref[finger] = nominal_sigma(self.hand.finger(finger))
         return self._sigma_ref[finger]
 
-    def system(self, state: GraspState, contacts: list[PointContact]) -> ContactSystem:
+    def _held(self, state: GraspState) -> tuple[list[str], Array, list[float]]:
+        """The sites' fingers, the palm's rotation in the object frame, their sigma_ref."""
         R_object_palm = state.surface.pose[:3, :3].T @ self._pose(state)[:3, :3]
         names = [s.finger for s in state.sites]
+        return names, R_object_palm, [self.sigma_ref(n) for n in names]
+
+    def system(self, state: GraspState, contacts: list[PointContact]) -> ContactSystem:
+        names, R_object_palm, sigmas = self._held(state)
+        fingers = [self.hand.finger(n) for n in names]
+        joints = [state.joints[n] for n in names]
         return fingertip_system(
-            contacts,
-            [self.hand.finger(n) for n in names],
-            [state.joints[n] for n in names],
-            R_object_palm,
-            self.force_limit,
-            [self.sigma_ref(n) for n in names],
-            self.capability,
+            contacts, fingers, joints, R_object_palm, self.force_limit, sigmas, self.capability
         )
 
     def grip_system(self, state: GraspState, contacts: list[PointContact]) -> ContactSystem:
-        R_object_palm = state.surface.pose[:3, :3].T @ self._pose(state)[:3, :3]
-        names = [s.finger for s in state.sites]
+        names, R_object_palm, sigmas = self._held(state)
+        joints = [state.joints[n] for n in names]
         return hand_grip_system(
-            self.hand,
-            contacts,
-            names,
-            [state.joints[n] for n in names],
-            R_object_palm,
-            self.force_limit,
-            [self.sigma_ref(n) for n in names],
+            self.hand, contacts, names, joints, R_object_palm, self.force_limit, sigmas
         )
 
     def twist_derivative(
@@ -178,16 +173,11 @@ class HandSites(Holding):
     ) -> CapabilityDerivative:
         """The capability sets' derivative with respect to the hand twist, the fingers
         following by the minimum-norm differential IK (``hand_gradient``)."""
-        R_object_palm = state.surface.pose[:3, :3].T @ self._pose(state)[:3, :3]
-        names = [s.finger for s in state.sites]
+        names, R_object_palm, sigmas = self._held(state)
+        fingers = [self.hand.finger(n) for n in names]
+        joints = [state.joints[n] for n in names]
         return capability_derivative(
-            contacts,
-            [self.hand.finger(n) for n in names],
-            [state.joints[n] for n in names],
-            R_object_palm,
-            self.force_limit,
-            [self.sigma_ref(n) for n in names],
-            self.capability,
+            contacts, fingers, joints, R_object_palm, self.force_limit, sigmas, self.capability
         )
 
     def follow(self, candidate: GraspState, T_world_palm: Array | None) -> GraspState | None:
