@@ -16,13 +16,10 @@ from __future__ import annotations
 import asyncio
 import multiprocessing as mp
 import sys
-import time
 import traceback
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
-
-from fastapi.concurrency import run_in_threadpool
 
 from robot_models.mesh_loading import LoadedMesh, MeshError, MeshLimits, detect_type
 from robot_models.object_registry import (
@@ -34,6 +31,7 @@ from robot_models.object_registry import (
 )
 from schemas.object_models import ObjectInfo, ObjectUpload
 from service.problems import ProblemError
+from service.worker_task import run_in_worker
 
 UPLOAD_MESH = MeshLimits(max_bytes=8_000_000, max_vertices=100_000, max_faces=100_000)
 
@@ -112,29 +110,15 @@ def _too_much(detail: str) -> ProblemError:
 
 
 async def load_off_loop(data: bytes, scale: float, hull: bool, limits: ObjectLimits) -> Summary:
-    """The mesh loaded in a worker process, polled off the event loop."""
-    ctx = mp.get_context("forkserver")
-    parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=load_worker, args=(child, data, scale, hull, limits), daemon=True)
-    await run_in_threadpool(proc.start)
-    child.close()
-    stop = time.monotonic() + limits.load_seconds + 2.0
-    try:
-        while not parent.poll():
-            if not proc.is_alive() and not parent.poll():
-                raise _too_much(f"loading the mesh stopped its worker (exit {proc.exitcode})")
-            if time.monotonic() > stop:
-                proc.kill()
-                raise _too_much(f"loading the mesh takes more than {limits.load_seconds:g} s")
-            await asyncio.sleep(0.01)
-        reply = parent.recv()
-    except (EOFError, OSError) as exc:
-        raise _too_much(f"loading the mesh stopped its worker (exit {proc.exitcode})") from exc
-    finally:
-        parent.close()
-        if proc.is_alive():
-            proc.kill()
-        await run_in_threadpool(proc.join, 5)
+    """The mesh loaded in a worker process, awaited off the event loop."""
+    reply = await run_in_worker(
+        mp.get_context("forkserver"),
+        load_worker,
+        (data, scale, hull, limits),
+        timeout_s=limits.load_seconds + 2.0,
+        on_death=lambda code: _too_much(f"loading the mesh stopped its worker (exit {code})"),
+        on_timeout=lambda: _too_much(f"loading the mesh takes more than {limits.load_seconds:g} s"),
+    )
     if isinstance(reply, Refused):
         raise ProblemError(422, "Invalid mesh", reply.detail, "/problems/invalid-model-input")
     if not isinstance(reply, Summary):

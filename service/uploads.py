@@ -16,7 +16,6 @@ import asyncio
 import json
 import multiprocessing as mp
 import shutil
-import time
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -34,6 +33,7 @@ from schemas.service import FingerInfo, HandInfo, HandUpload
 from service.limits import UploadLimits
 from service.problems import ProblemError
 from service.uploads_worker import Built, Refused, build_worker
+from service.worker_task import run_in_worker
 
 _lock: asyncio.Lock | None = None
 _waiting = 0
@@ -121,39 +121,25 @@ def _died(exitcode: int | None, limits: UploadLimits) -> ProblemError:
     )
 
 
-async def build(text: str, mapping: dict[str, Any], limits: UploadLimits) -> Built:
-    """Build the hand in a worker process under the limits, polled off the event loop."""
-    ctx = mp.get_context("forkserver")
-    parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(
-        target=build_worker,
-        args=(child, text, mapping, limits.build_memory_bytes, limits.build_seconds),
-        daemon=True,
+def _too_slow(limits: UploadLimits) -> ProblemError:
+    return ProblemError(
+        422,
+        "Hand too large",
+        f"building the hand takes more than {limits.build_seconds:g} s",
+        "/problems/model-limit",
     )
-    await run_in_threadpool(proc.start)  # the first start may launch the forkserver
-    child.close()
-    stop = time.monotonic() + limits.build_seconds + 1.0
-    try:
-        while not parent.poll():
-            if not proc.is_alive() and not parent.poll():
-                raise _died(proc.exitcode, limits)
-            if time.monotonic() > stop:
-                proc.kill()
-                raise ProblemError(
-                    422,
-                    "Hand too large",
-                    f"building the hand takes more than {limits.build_seconds:g} s",
-                    "/problems/model-limit",
-                )
-            await asyncio.sleep(0.01)
-        reply = parent.recv()
-    except (EOFError, OSError) as exc:
-        raise _died(proc.exitcode, limits) from exc
-    finally:
-        parent.close()
-        if proc.is_alive():
-            proc.kill()
-        await run_in_threadpool(proc.join, 5)
+
+
+async def build(text: str, mapping: dict[str, Any], limits: UploadLimits) -> Built:
+    """Build the hand in a worker process under the limits, awaited off the event loop."""
+    reply = await run_in_worker(
+        mp.get_context("forkserver"),
+        build_worker,
+        (text, mapping, limits.build_memory_bytes, limits.build_seconds),
+        timeout_s=limits.build_seconds + 1.0,
+        on_death=lambda exitcode: _died(exitcode, limits),
+        on_timeout=lambda: _too_slow(limits),
+    )
     if isinstance(reply, Refused):
         raise ProblemError(422, "Invalid hand", reply.detail, "/problems/invalid-model-input")
     if not isinstance(reply, Built):

@@ -1,9 +1,9 @@
 """Workspace models built off the event loop and before any plan's deadline starts: the
 bundled hands' at startup (the warm-up), any other hand's before its first plan runs.
 
-A build runs in its own process (one at a time, killed past ``build_timeout_s``); every job
-that needs a model being built waits for that build and shares its outcome. A model already
-in the cache costs a ``stat``, no process.
+A build runs in its own process (``service.worker_task``: one at a time, killed past
+``build_timeout_s``); every job that needs a model being built waits for that build and
+shares its outcome. A model already in the cache costs a ``stat``, no process.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from robot_models.workspace.cache import cache_key
 from service.errors import FailureKind, failure_kind
 from service.settings import Settings, uploads_folder
 from service.worker import _watch  # the same orphan guard as a plan worker's
+from service.worker_task import run_in_worker
 
 log = logging.getLogger(__name__)
 
@@ -133,12 +134,11 @@ class Workspaces:
         async with self._one_at_a_time:
             if self.cached(load_hand(hand_name), finger):
                 return
-            parent, child = self._ctx.Pipe(duplex=False)
-            s = self.settings
-            proc = self._ctx.Process(
-                target=build_worker,
-                args=(
-                    child,
+            s, what = self.settings, f"the workspace build of {hand_name} {finger}"
+            reply = await run_in_worker(
+                self._ctx,
+                build_worker,
+                (
                     hand_name,
                     finger,
                     str(s.cache_dir),
@@ -147,35 +147,14 @@ class Workspaces:
                     os.getpid(),
                     str(uploads_folder(s)),
                 ),
-                daemon=True,
+                timeout_s=s.build_timeout_s,
+                on_death=lambda exitcode: BuildFailedError(
+                    FailureKind.WORKER_DIED, f"{what} died (exit code {exitcode})"
+                ),
+                on_timeout=lambda: BuildFailedError(
+                    FailureKind.DEADLINE, f"{what} ran past {s.build_timeout_s:g} s and was stopped"
+                ),
             )
-            proc.start()  # a round trip to the fork server (started with the runner)
-            child.close()
-            limit = time.monotonic() + s.build_timeout_s
-            try:
-                while not parent.poll():
-                    if not proc.is_alive() and not parent.poll():
-                        raise BuildFailedError(
-                            FailureKind.WORKER_DIED,
-                            f"the workspace build of {hand_name} {finger} died "
-                            f"(exit code {proc.exitcode})",
-                        )
-                    if time.monotonic() > limit:
-                        raise BuildFailedError(
-                            FailureKind.DEADLINE,
-                            f"the workspace build of {hand_name} {finger} ran past "
-                            f"{s.build_timeout_s:g} s and was stopped",
-                        )
-                    await asyncio.sleep(0.05)
-                reply = parent.recv()
-            except (EOFError, OSError):
-                raise BuildFailedError(
-                    FailureKind.WORKER_DIED, f"the workspace build of {hand_name} {finger} died"
-                ) from None
-            finally:
-                parent.close()
-                proc.kill()  # it answered (or must stop)
-                await asyncio.to_thread(proc.join, 1)
             if not isinstance(reply, Built):
                 raise BuildFailedError(*reply)
             log.info("workspace model %s %s built in %.1f s", hand_name, finger, reply.seconds)
