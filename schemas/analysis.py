@@ -60,6 +60,12 @@ class Grip(WireModel):
     """[N] the least normal force at every contact."""
     friction_safety: Annotated[float, Field(ge=1, le=100, allow_inf_nan=False)] = 1.5
     """The friction cone's safety factor: forces stay inside the cone of mu / this."""
+    push_acceleration: Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)] = 10.0
+    """[m/s^2] the grip also holds through a push of this times the object's mass along
+    each world axis, both ways (the physics protocol's default push): the fingers are
+    stiffnesses, so each push changes the contact forces by the grasp's stiffness response,
+    and those forces must keep the minimum normal force inside the safety cones. 0: the
+    load alone. Needs the object's mass (no mass: no push)."""
 
 
 class ContactSpec(WireModel):
@@ -196,6 +202,12 @@ class Forces(WireModel):
     """[N] the grip's minimum normal force, as asked."""
     friction_safety: Finite = 1.0
     """The grip's friction safety factor, as asked."""
+    push_acceleration: Finite = 0.0
+    """[m/s^2] the grip's push, as asked."""
+    pushes_held: bool | None = None
+    """Whether the forces also hold through the six pushes of ``push_acceleration`` times
+    the mass (each contact's force plus its stiffness response inside its safety cone);
+    null: no push was asked (no mass, or a push of 0)."""
     load: Annotated[list[Finite], Field(min_length=6, max_length=6)] = Field(
         default_factory=lambda: [0.0] * 6
     )  # what the fingers exert on the object, object frame [N; N m / torque_scale]

@@ -16,7 +16,7 @@ from solvers.subproblems.task_error import TaskErrorResult
 
 
 def grip_of(grip: wire.Grip) -> GripSpec:
-    return GripSpec(grip.min_normal_force, grip.friction_safety)
+    return GripSpec(grip.min_normal_force, grip.friction_safety, grip.push_acceleration)
 
 
 def task_of(
@@ -38,7 +38,15 @@ def task_of(
     )
 
 
-def forces_out(forces: GraspForces, holds: bool, grip: GripSpec, load: np.ndarray) -> wire.Forces:
+def forces_out(
+    forces: GraspForces,
+    holds: bool,
+    grip: GripSpec,
+    load: np.ndarray,
+    pushes: int = 0,
+    pushes_held: bool = False,
+) -> wire.Forces:
+    """The grip forces' figures; ``pushes_held`` is null where no push was asked."""
     return wire.Forces(
         status=str(forces.info.status),
         objective="grip",
@@ -46,6 +54,8 @@ def forces_out(forces: GraspForces, holds: bool, grip: GripSpec, load: np.ndarra
         holds=holds,
         min_normal_force=grip.min_normal_force,
         friction_safety=grip.friction_safety,
+        push_acceleration=grip.push_acceleration,
+        pushes_held=bool(pushes_held) if pushes else None,
         load=[float(x) for x in load],
     )
 
@@ -97,7 +107,7 @@ def analysis_out(a: Analysis, solver: str) -> wire.Analysis:
         metrics=metrics_out(a.error, a.metrics),
         contacts=[contact_out(c) for c in a.contacts],
         fingers=[finger_out(f) for f in a.fingers],
-        forces=forces_out(a.forces, a.holds, a.grip, a.load),
+        forces=forces_out(a.forces, a.holds, a.grip, a.load, a.pushes, a.pushes_held),
         solver=wire.SolverFigures(
             name=solver, solves=a.solves, solve_time_s=a.solve_time_s, total_time_s=a.total_time_s
         ),

@@ -21,7 +21,13 @@ from robot_models.arrays import Array
 from robot_models.hand import Finger, Hand
 from robot_models.spec import resolve_urdf_path
 from robot_models.surfaces.base import Surface
-from solvers.society.commands import FingerCommand, stiffness
+from solvers.society.commands import (
+    POINT_TIP_RADIUS,
+    FingerCommand,
+    contact_curvature,
+    contact_stiffness,
+    stiffness,
+)
 from solvers.society.physics.control import FingerPlan
 from solvers.society.physics.objects import SceneError
 from solvers.society.physics.protocol import run
@@ -143,6 +149,15 @@ def simulate(
     return run(scene, plans, np.asarray(T_world_palm, float), o, holds)
 
 
+def _policy_stiffness(
+    surface: Surface, point: Array, normal: Array, force: Array | None, radius: float
+) -> tuple[float, float]:
+    """(k_n, k_t) of the packets' policy for a free fingertip at world ``point``."""
+    fn = 0.0 if force is None else abs(float(force @ normal))
+    sp = surface.project(surface.to_object(point))
+    return contact_stiffness(fn, contact_curvature(sp.shape_operator), radius)
+
+
 def simulate_fingertips(
     surface: Surface,
     contacts: ArrayLike,
@@ -151,15 +166,17 @@ def simulate_fingertips(
     friction: float,
     mass: float | None = None,
     gravity: ArrayLike | None = None,
-    radius: float = 0.01,
-    k_normal: float = 400.0,
-    k_tangent: float = 100.0,
+    radius: float = POINT_TIP_RADIUS,
+    k_normal: ArrayLike | None = None,
+    k_tangent: ArrayLike | None = None,
     options: SimulationOptions | None = None,
 ) -> SimulationResult:
     """A grasp by free fingertip spheres (``radius`` [m], three slide joints each, world
     axes) at world ``contacts`` with outward unit ``normals``, each commanded its force
     (world [N], pressing into the object; None: stiffness only) through the packet's
-    stiffness K = k_n n n' + k_t (I - n n'): the known-answer cases, and plans without a
+    stiffness K = k_n n n' + k_t (I - n n') (``k_normal``, ``k_tangent``: one value or one
+    per contact; None: the packets' policy, ``contact_stiffness`` from each commanded normal
+    force and the surface's curvature there): the known-answer cases, and plans without a
     hand."""
     o = options or SimulationOptions()
     m = DEFAULT_MASS if mass is None or mass <= 0 else float(mass)
@@ -169,8 +186,18 @@ def simulate_fingertips(
     N = N / np.linalg.norm(N, axis=1, keepdims=True)
     F = None if forces is None else np.atleast_2d(np.asarray(forces, float))
     plans, centres = [], {}
+    policy = [
+        _policy_stiffness(surface, c, n, None if F is None else F[i], radius)
+        for i, (c, n) in enumerate(zip(P, N, strict=True))
+    ]
+    kn = np.broadcast_to(
+        np.asarray(k_normal if k_normal is not None else [k[0] for k in policy], float), (len(P),)
+    )
+    kt = np.broadcast_to(
+        np.asarray(k_tangent if k_tangent is not None else [k[1] for k in policy], float), (len(P),)
+    )
     for i, (c, n) in enumerate(zip(P, N, strict=True)):
-        K = stiffness(n, k_normal, k_tangent)
+        K = stiffness(n, float(kn[i]), float(kt[i]))
         f = None if F is None else F[i]
         pre = c + o.preshape_clearance * n
         name = f"tip{i}"

@@ -78,6 +78,8 @@ class Analysis:
     load: Array  # (6,) what the fingers exert on the object, object frame
     grip: GripSpec
     task_met: bool
+    pushes: int = 0  # the push cases the grip was sized for
+    pushes_held: bool = False  # the grip holds through every push
 
 
 def analyze_points(
@@ -203,4 +205,6 @@ def _analysis(
         load=goal.load,
         grip=task.grip,
         task_met=ev.task_met,
+        pushes=ev.pushes,
+        pushes_held=ev.pushes_held,
     )

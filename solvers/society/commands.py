@@ -91,6 +91,7 @@ class FingerCommand:
 
 
 K_NORMAL = 400.0  # [N/m] along the contact normal
+POINT_TIP_RADIUS = 0.01  # [m] the fingertip sphere that executes a point contact (no hand)
 K_TANGENT_MIN = 100.0  # [N/m] the least tangential stiffness (the earlier fixed value)
 TANGENT_MARGIN = 2.0  # k_t >= this multiple of the rolling loss f_n / (R + r)
 
@@ -135,6 +136,15 @@ def tangent_stiffness(
     return max(float(k_min), float(margin) * rolling_loss(normal_force, curvature, tip_radius))
 
 
+def contact_stiffness(
+    normal_force: float, curvature: float, tip_radius: float, k_normal: float = K_NORMAL
+) -> tuple[float, float]:
+    """(k_n, k_t) [N/m] of a packet pressing with ``normal_force`` [N]: k_t the policy's
+    ``tangent_stiffness``, k_n = max(k_normal, k_t)."""
+    k_t = tangent_stiffness(normal_force, curvature, tip_radius)
+    return max(float(k_normal), k_t), k_t
+
+
 def finger_command(
     hand: Hand,
     finger: str,
@@ -160,8 +170,7 @@ def finger_command(
     force = None if force_world is None else R @ np.asarray(force_world, float)
     if k_tangent is None:
         fn = 0.0 if force is None else float(force @ normal) / float(np.linalg.norm(normal))
-        k_tangent = tangent_stiffness(fn, curvature, f.tip_radius)
-        k_normal = max(k_normal, k_tangent)
+        k_normal, k_tangent = contact_stiffness(fn, curvature, f.tip_radius, k_normal)
     K = stiffness(normal, k_normal, k_tangent)
     return FingerCommand(
         finger,

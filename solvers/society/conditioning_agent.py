@@ -37,10 +37,11 @@ from solvers.subproblems.task_error import TaskErrorResult
 STARTS_KEPT = 3  # the starts (lowest task error first) a hand plan is planned from
 
 
-def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, float]:
+def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, bool, float]:
     ev = plan.evaluation
     err = ev.error.error if np.isfinite(ev.error.error) else np.inf
-    return (plan.status == "met", ev.holds, ev.metrics.force_closure, -err)
+    pushes = ev.pushes_held or not ev.pushes
+    return (plan.status == "met", ev.holds, pushes, ev.metrics.force_closure, -err)
 
 
 class ConditioningAgent:

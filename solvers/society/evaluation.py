@@ -19,9 +19,10 @@ from robot_models.hand import Hand
 from robot_models.surfaces.base import Surface, SurfacePoint
 from solvers.errors import SubproblemError
 from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.society.grip import GripSpec, grip_forces, push_loads
 from solvers.subproblems.capability import worst_status
 from solvers.subproblems.contact_system import ContactSystem
-from solvers.subproblems.grasp_forces import GraspForceOptimization, GraspForces
+from solvers.subproblems.grasp_forces import GraspForces
 from solvers.subproblems.metrics import GraspMetrics, grasp_metrics
 from solvers.subproblems.task import TaskSet, task_set
 from solvers.subproblems.task_error import TaskError, TaskErrorResult
@@ -32,22 +33,6 @@ TASK_TOLERANCE = 1e-3  # the task is met when ||E|| <= this fraction of ||T||
 
 
 @dataclass(frozen=True)
-class GripSpec:
-    """What grip forces must do besides balancing the load: press every contact with at
-    least ``min_normal_force`` [N] and stay inside the friction cone of mu /
-    ``friction_safety``."""
-
-    min_normal_force: float = 1.0  # [N]
-    friction_safety: float = 1.5
-
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.min_normal_force) and self.min_normal_force >= 0):
-            raise SubproblemError("the minimum normal force must be finite and >= 0")
-        if not (np.isfinite(self.friction_safety) and self.friction_safety >= 1):
-            raise SubproblemError("the friction safety factor must be >= 1")
-
-
-@dataclass(frozen=True)
 class ObjectTask:
     """The task in the object frame: the task set, and the load (6,) the fingers must exert
     on the object (Omega_T plus what holds the object's weight), [N; N m / torque_scale]."""
@@ -55,6 +40,7 @@ class ObjectTask:
     tasks: TaskSet
     load: Array
     stability: bool  # some Omega_R,i > 0: force closure meets the task
+    mass: float | None = None  # [kg] the object's, when given (the grip's pushes scale by it)
 
     @property
     def size(self) -> float:
@@ -89,7 +75,7 @@ def object_task(
     load = load_in_frame
     if R_ow is not None:
         load = np.concatenate([R_ow @ load[:3], R_ow @ load[3:]])
-    return ObjectTask(tasks, load, bool(np.any(np.asarray(stability, float) > 0)))
+    return ObjectTask(tasks, load, bool(np.any(np.asarray(stability, float) > 0)), mass)
 
 
 @dataclass(frozen=True)
@@ -154,6 +140,9 @@ class Evaluation:
     infos: tuple[SolveInfo, ...]  # the task error's and the grasp forces' solves
     task_met: bool  # ||E|| within TASK_TOLERANCE of ||T||, or force closure for stability
     holds: bool  # grip forces exist: the load is carried with the grip's squeeze and safety
+    pushes: int = 0  # the push cases the grip was sized for (0: no mass or no push)
+    pushes_held: bool = False  # the grip also holds through every push (with pushes)
+    stiffness: Array | None = None  # (n, 3, 3) contact coordinates [N/m] the packets command
 
     @property
     def verdict(self) -> str:
@@ -162,6 +151,10 @@ class Evaluation:
             return f"no grip forces hold the object ({self.forces.info.status})"
         if not self.task_met:
             return "the task is not met: this contact system does the best it can"
+        if self.pushes and not self.pushes_held:
+            return "the task is met and grip forces hold the load, but not through the push"
+        if self.pushes:
+            return "the task is met and grip forces hold the object through the pushes"
         return "the task is met and grip forces hold the object"
 
 
@@ -195,13 +188,14 @@ def evaluate(
     metrics = grasp_metrics(system, options=options)
     grip = grip or GripSpec()
     held = system if grip_system is None else grip_system
-    forces = GraspForceOptimization(held.shape_key, "grip", options).solve(
-        held, task.load, grip.min_normal_force, grip.friction_safety
-    )
+    R_world_object = surface.pose[:3, :3]
+    pushes = push_loads(task.mass, grip.push_acceleration, R_world_object)
+    hand_model = None if hand is None else hand.hand
+    sized = grip_forces(held, contacts, holders, hand_model, task.load, pushes, grip, options)
+    forces = sized.forces
     met = error.info.status.usable and (
         error.error <= TASK_TOLERANCE * task.size or (task.stability and metrics.force_closure)
     )
-    R_world_object = surface.pose[:3, :3]
     holds = forces.info.status.usable
     # No grip forces: the contacts report none (a failed solve's iterate is no force).
     applied = forces.forces if holds else np.full((len(contacts), 3), np.nan)
@@ -229,4 +223,7 @@ def evaluate(
         infos=(error.info, forces.info),
         task_met=bool(met),
         holds=holds,
+        pushes=sized.pushes,
+        pushes_held=sized.pushes_held,
+        stiffness=sized.stiffness,
     )
