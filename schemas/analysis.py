@@ -208,6 +208,10 @@ class Forces(WireModel):
     """Whether the forces also hold through the six pushes of ``push_acceleration`` times
     the mass (each contact's force plus its stiffness response inside its safety cone);
     null: no push was asked (no mass, or a push of 0)."""
+    push_sized: Finite | None = None
+    """[m/s^2] the push the forces are sized for: ``push_acceleration`` when the fingers
+    can hold all of it, else the largest part of it they can (0: none; the forces then
+    carry the load alone); null: no push was asked."""
     load: Annotated[list[Finite], Field(min_length=6, max_length=6)] = Field(
         default_factory=lambda: [0.0] * 6
     )  # what the fingers exert on the object, object frame [N; N m / torque_scale]

@@ -27,11 +27,11 @@ def test_command_curvature_from_the_shape_operator() -> None:
 
 
 def test_command_tangent_stiffness_rule() -> None:
-    """k_t = max(100, 2 f_n / (R + r)); a plane (kappa 0) or a concave patch loses nothing."""
+    """k_t = max(300, 2 f_n / (R + r)); a plane (kappa 0) or a concave patch loses nothing."""
     R, r = 0.02, 0.01
     assert rolling_loss(3.0, 1 / R, r) == pytest.approx(3.0 / (R + r))
-    assert tangent_stiffness(3.0, 1 / R, r) == pytest.approx(2 * 3.0 / (R + r))
-    assert tangent_stiffness(0.5, 1 / R, r) == 100.0
-    assert tangent_stiffness(30.0, 0.0, r) == 100.0
-    assert tangent_stiffness(30.0, -10.0, r) == 100.0
+    assert tangent_stiffness(6.0, 1 / R, r) == pytest.approx(2 * 6.0 / (R + r))
+    assert tangent_stiffness(3.0, 1 / R, r) == 300.0  # 2 f_n / (R + r) = 200 N/m < 300
+    assert tangent_stiffness(30.0, 0.0, r) == 300.0
+    assert tangent_stiffness(30.0, -10.0, r) == 300.0
     assert np.isfinite(tangent_stiffness(-3.0, 1 / R, r))  # the sign of f_n does not matter

@@ -82,7 +82,7 @@ def test_packet_tangential_stiffness_follows_the_rolling_loss(thumb_index) -> No
         assert fc.force is not None
         fn = abs(float(fc.force @ n))
         loss = fn / (obj.radius + r) if on_side else 0.0
-        k_t = max(100.0, 2.0 * loss)
+        k_t = max(300.0, 2.0 * loss)
         k_n = max(400.0, k_t)
         K = k_n * np.outer(n, n) + k_t * (np.eye(3) - np.outer(n, n))
         np.testing.assert_allclose(fc.stiffness, K, rtol=1e-9, atol=1e-9)

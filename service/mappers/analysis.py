@@ -45,6 +45,7 @@ def forces_out(
     load: np.ndarray,
     pushes: int = 0,
     pushes_held: bool = False,
+    push_fraction: float = 0.0,
 ) -> wire.Forces:
     """The grip forces' figures; ``pushes_held`` is null where no push was asked."""
     return wire.Forces(
@@ -56,6 +57,7 @@ def forces_out(
         friction_safety=grip.friction_safety,
         push_acceleration=grip.push_acceleration,
         pushes_held=bool(pushes_held) if pushes else None,
+        push_sized=float(push_fraction * grip.push_acceleration) if pushes else None,
         load=[float(x) for x in load],
     )
 
@@ -107,7 +109,9 @@ def analysis_out(a: Analysis, solver: str) -> wire.Analysis:
         metrics=metrics_out(a.error, a.metrics),
         contacts=[contact_out(c) for c in a.contacts],
         fingers=[finger_out(f) for f in a.fingers],
-        forces=forces_out(a.forces, a.holds, a.grip, a.load, a.pushes, a.pushes_held),
+        forces=forces_out(
+            a.forces, a.holds, a.grip, a.load, a.pushes, a.pushes_held, a.push_fraction
+        ),
         solver=wire.SolverFigures(
             name=solver, solves=a.solves, solve_time_s=a.solve_time_s, total_time_s=a.total_time_s
         ),

@@ -104,6 +104,7 @@ def plan_out(plan_id: str, req: PlanRequest, result: GraspPlan) -> wire_plan.Pla
             result.load,
             result.evaluation.pushes,
             result.evaluation.pushes_held,
+            result.evaluation.push_fraction,
         ),
         clearance={k: float(v) for k, v in result.clearance.items()},
         trajectory=[step_out(t) for t in result.trajectory],

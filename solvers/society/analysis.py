@@ -80,6 +80,7 @@ class Analysis:
     task_met: bool
     pushes: int = 0  # the push cases the grip was sized for
     pushes_held: bool = False  # the grip holds through every push
+    push_fraction: float = 0.0  # of the asked push the grip is sized for
 
 
 def analyze_points(
@@ -207,4 +208,5 @@ def _analysis(
         task_met=ev.task_met,
         pushes=ev.pushes,
         pushes_held=ev.pushes_held,
+        push_fraction=ev.push_fraction,
     )

@@ -9,8 +9,8 @@ orientation, a Cartesian stiffness matrix K, the commanded force from the grasp 
 optimization, the commanded position x_cmd = contact + K^-1 f (so K (x_cmd - contact) = f)
 and the joint angles.
 
-Stiffness policy: stiff along the contact normal (``k_normal``, default 400 N/m), compliant
-in the tangent plane: K = k_n n n' + k_t (I - n n'). It is symmetric positive definite, so
+Stiffness policy: stiff along the contact normal (``k_normal``, default 1000 N/m), more
+compliant in the tangent plane: K = k_n n n' + k_t (I - n n'). It is symmetric positive definite, so
 x_cmd exists; the stiff normal holds the squeeze, the compliant tangent directions let the
 fingertip settle on the surface during the guarded move. The tangential stiffness is sized
 per contact (``tangent_stiffness``): a fingertip of radius r pressing with f_n on a surface
@@ -18,7 +18,10 @@ whose largest principal curvature there is kappa = 1 / R rolls, and the contact 
 f_n / (R + r) = f_n kappa / (1 + kappa r) of its sideways stiffness (0 on a plane or a
 concave patch). k_t is ``TANGENT_MARGIN`` (2) times that loss, so at least half of the
 commanded tangential stiffness remains while pressing, and never below ``K_TANGENT_MIN``
-(100 N/m, the earlier fixed value). Where 2 f_n / (R + r) exceeds k_normal the normal is
+(300 N/m). The grip forces are sized with this same stiffness (``grip``: how a push is
+shared), and in physics the earlier 400 / 100 N/m let the held object drift several mm and
+turn 5-15 deg on release (the suite's hold rate 10 / 48 against 18 / 48 with these,
+``benchmarks/holds.py``). Where 2 f_n / (R + r) exceeds k_normal the normal is
 raised to k_t (K isotropic): the normal is never softer than the tangent.
 """
 
@@ -92,7 +95,7 @@ class FingerCommand:
 
 K_NORMAL = 400.0  # [N/m] along the contact normal
 POINT_TIP_RADIUS = 0.01  # [m] the fingertip sphere that executes a point contact (no hand)
-K_TANGENT_MIN = 100.0  # [N/m] the least tangential stiffness (the earlier fixed value)
+K_TANGENT_MIN = 300.0  # [N/m] the least tangential stiffness
 TANGENT_MARGIN = 2.0  # k_t >= this multiple of the rolling loss f_n / (R + r)
 
 

@@ -91,8 +91,9 @@ class ConditioningAgent:
 
     def run(self) -> GraspPlan:
         """Plan from the best few starts (``STARTS_KEPT``, lowest task error first) until one
-        plan meets the task; keep the best plan: task met and held first, then force
-        closure, then the lowest task error (the earliest on ties)."""
+        plan meets the task with a grip that holds through the pushes; keep the best plan:
+        task met and held first, then held through the pushes, then force closure, then the
+        lowest task error (the earliest on ties)."""
         t0 = time.perf_counter()
         p, model = self.problem, self.model
         model.deadline = t0 + p.deadline_s
@@ -118,8 +119,11 @@ class ConditioningAgent:
         plans = []
         for start in starts:
             plans.append(self._plan_from(start, t0))
-            if plans[-1].status in ("met", "deadline"):
-                break  # a plan that meets the task and holds is what was asked for
+            ev = plans[-1].evaluation
+            if plans[-1].status == "deadline" or (
+                plans[-1].status == "met" and (ev.pushes_held or not ev.pushes)
+            ):
+                break  # a plan that meets the task and holds through the pushes
         return max(plans, key=_quality)
 
     def _starts(self) -> list[GraspState]:

@@ -142,6 +142,7 @@ class Evaluation:
     holds: bool  # grip forces exist: the load is carried with the grip's squeeze and safety
     pushes: int = 0  # the push cases the grip was sized for (0: no mass or no push)
     pushes_held: bool = False  # the grip also holds through every push (with pushes)
+    push_fraction: float = 0.0  # of the asked push the grip is sized for
     stiffness: Array | None = None  # (n, 3, 3) contact coordinates [N/m] the packets command
 
     @property
@@ -225,5 +226,6 @@ def evaluate(
         holds=holds,
         pushes=sized.pushes,
         pushes_held=sized.pushes_held,
+        push_fraction=sized.push_fraction,
         stiffness=sized.stiffness,
     )

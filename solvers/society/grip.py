@@ -35,6 +35,7 @@ ITERATIONS = 4  # forces -> stiffness -> forces rounds at most
 CONVERGED = 1e-3  # relative change of the normal forces that ends the rounds
 CASE_TOLERANCE = 1e-6  # [N] a case's margin above -this holds ...
 CASE_SLACK = 0.02  # ... plus this fraction of the largest force
+BISECTIONS = 6  # halvings of the push fraction when the whole push cannot be held (1/64)
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,7 @@ class Grip:
     pushes: int  # the push cases asked (0: none: no mass or no push acceleration)
     pushes_held: bool  # every push case holds with the forces' own stiffness
     stiffness: Array  # (n, 3, 3) contact coordinates [N/m]: what the packets command
+    push_fraction: float = 1.0  # of the asked push the forces are sized for (1: all of it)
 
 
 def push_loads(mass: float | None, acceleration: float, R_world_object: Array) -> Array:
@@ -107,35 +109,50 @@ def grip_forces(
     options: SolverOptions | None = None,
 ) -> Grip:
     """The grip forces on ``system`` (capability sets in newtons) for ``load`` and the
-    ``pushes`` (``push_loads``)."""
+    ``pushes`` (``push_loads``). Where the whole push cannot be held, the forces are sized
+    for the largest fraction of it that can (``Grip.push_fraction``, by bisection)."""
     plain = GraspForceOptimization(system.shape_key, "grip", options).solve(
         system, load, grip.min_normal_force, grip.friction_safety
     )
-    K = stiffnesses(contacts, holders, hand, _normals(plain.forces, grip))
-    if not plain.info.status.usable or len(pushes) == 0:
-        return Grip(plain, len(pushes), plain.info.status.usable, K)
+    K0 = stiffnesses(contacts, holders, hand, _normals(plain.forces, grip))
+    usable = plain.info.status.usable
+    if not usable or len(pushes) == 0:
+        return Grip(plain, len(pushes), usable, K0, 1.0 if usable else 0.0)
     robust = GraspForceOptimization(system.shape_key, "grip", options, cases=len(pushes))
+
+    def solve(increments: Array) -> GraspForces | None:
+        res = robust.solve(system, load, grip.min_normal_force, grip.friction_safety, increments)
+        return res if res.info.status.usable else None
+
     best: GraspForces | None = None
-    fn = _normals(plain.forces, grip)
-    for _ in range(ITERATIONS):
+    K, fn = K0, _normals(plain.forces, grip)
+    for _ in range(ITERATIONS):  # forces -> stiffness -> increments -> forces
         response = stiffness_response(system, K, pushes)
-        if not response.balanced:  # the stiffness cannot resist some push at all
+        res = solve(response.increments) if response.balanced else None
+        if res is None:  # some push cannot be resisted, or not within the cones
             break
-        res = robust.solve(
-            system, load, grip.min_normal_force, grip.friction_safety, response.increments
-        )
-        if not res.info.status.usable:
-            break
-        best = res
-        new = _normals(res.forces, grip)
+        best, new = res, _normals(res.forces, grip)
         K = stiffnesses(contacts, holders, hand, new)
         if np.max(np.abs(new - fn)) <= CONVERGED * max(1.0, float(np.max(np.abs(new)))):
             break
         fn = new
+    if best is not None:
+        held = _holds_through(system, best.forces, K, pushes, grip)
+        return Grip(best, len(pushes), held, K, 1.0)
+    response = stiffness_response(system, K0, pushes)
+    lo, hi = 0.0, 1.0
+    if response.balanced:  # the largest fraction of the push the fingers can hold
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            res = solve(mid * response.increments)
+            if res is None:
+                hi = mid
+            else:
+                lo, best = mid, res
     if best is None:
-        K = stiffnesses(contacts, holders, hand, _normals(plain.forces, grip))
-        return Grip(plain, len(pushes), False, K)
-    return Grip(best, len(pushes), _holds_through(system, best.forces, K, pushes, grip), K)
+        return Grip(plain, len(pushes), False, K0, 0.0)
+    K = stiffnesses(contacts, holders, hand, _normals(best.forces, grip))
+    return Grip(best, len(pushes), False, K, lo)
 
 
 def _normals(forces: Array, grip: GripSpec) -> Array:

@@ -1,12 +1,16 @@
-"""The fingers' controller: per finger, joint torques tau = J' K (x_t - x) about a target
-x_t in the palm frame (the packet's x_cmd once the squeeze is on), on top of MuJoCo's
-gravity compensation of every hand body and the joints' passive damping.
+"""The fingers' controller: per finger, joint torques tau = J' (K (x_t - x) - D v) about a
+target x_t in the palm frame (the packet's x_cmd once the squeeze is on), on top of MuJoCo's
+gravity compensation of every hand body and the joints' passive damping. D = sum_i d_i e_i
+e_i' damps the finger's share of the object's mass at ``damping_ratio`` (critical by
+default) along each stiffness direction: a stiffness alone rings under a step push, and
+its overshoot would nearly double the force increments the grip was sized for.
 
 K (x_t - x) is built in MuJoCo itself, so the physics runs without Python in its loop: K is
 symmetric positive definite, K = sum_i k_i e_i e_i' over its eigenvectors e_i; per finger a
 site on the palm holds the frame (e_1, e_2, e_3), and three actuators with a site
 transmission from that reference site to the fingertip site apply k_i (ctrl_i - e_i'x)
-along e_i (MuJoCo's own J' for the moment arms). ctrl_i = e_i' x_t.
+along e_i (MuJoCo's own J' for the moment arms), less d_i times the velocity along e_i.
+ctrl_i = e_i' x_t.
 
 x is the finger's contact point: the fingertip-sphere centre plus a palm-frame offset (the
 fingertip radius along the inward normal: the point that touches). A finger with more joints
@@ -56,16 +60,28 @@ def _eigenframe(K: Array) -> tuple[Array, Array]:
     return k, E
 
 
+def damping(k: Array, mass: float, fingers: int, ratio: float) -> Array:
+    """d_i = 2 ratio sqrt(k_i m / fingers) [N s/m]: each finger's share of the object's
+    mass critically damped (ratio 1) along each stiffness direction."""
+    share = max(float(mass), 1e-6) / max(int(fingers), 1)
+    return np.asarray(2.0 * float(ratio) * np.sqrt(np.asarray(k, float) * share))
+
+
 def add_actuators(
     spec: mujoco.MjSpec,
     palm: mujoco.MjsBody,
     plans: list[FingerPlan],
     holds: dict[str, tuple[str, ...]],
+    mass: float = 0.0,
+    damping_ratio: float = 0.0,
 ) -> None:
-    """The stiffness actuators of every planned finger (reference sites on ``palm``, at the
-    palm frame's origin) and position actuators for the joints of the ``holds`` fingers."""
+    """The impedance actuators of every planned finger (reference sites on ``palm``, at the
+    palm frame's origin): k_i (ctrl_i - e_i'x) - d_i e_i'v along each eigenvector of K, with
+    ``damping`` for the object's ``mass``; and position actuators for the joints of the
+    ``holds`` fingers."""
     for p in plans:
         k, E = _eigenframe(np.asarray(p.stiffness, float))
+        d = damping(k, mass, len(plans), damping_ratio)
         palm.add_site(name=REF_SITE.format(p.name), pos=[0, 0, 0], quat=quaternion_wxyz(E))
         for i in range(3):
             gear = [0.0] * 6
@@ -80,7 +96,7 @@ def add_actuators(
             a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
             a.gainprm = [float(k[i])] + [0.0] * 9
             a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-            a.biasprm = [0.0, -float(k[i])] + [0.0] * 8
+            a.biasprm = [0.0, -float(k[i]), -float(d[i])] + [0.0] * 7
     for name, joints in holds.items():
         for j in joints:
             a = spec.add_actuator(

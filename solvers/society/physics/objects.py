@@ -20,13 +20,18 @@ from solvers.errors import SolversError
 OBJECT_BODY = "object"
 OBJECT_GEOM = "object_geom"
 # Contact parameters of every hand-object contact (the object's geom has priority, so its
-# values are used): condim 3 (the planner's point contact with friction: no torsional or
-# rolling friction), friction mu from the request (elliptic cones: scene.py), solref a 5 ms
-# time constant, critically damped, solimp MuJoCo's defaults.
-CONDIM = 3
+# values are used): condim 4, sliding friction mu from the request (elliptic cones:
+# scene.py) and a torsional friction of TORSIONAL [m] (a fingertip's contact patch: the
+# spin torque it resists is TORSIONAL f_n; about (2/3) mu a for a patch of radius a, 2 mm
+# for a = 6 mm at mu 0.5), as DexGraspBench simulates (condim 4). The planner's point contact
+# ignores that torque, so it is a margin the plans do not count on. Without it a sphere
+# held by three fingertips spins about a contact normal under a push (condim 3 lost 3 of
+# the suite's 48 holds). solref a 5 ms time constant, critically damped, solimp MuJoCo's
+# defaults.
+CONDIM = 4
 SOLREF = (0.005, 1.0)
 SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
-TORSIONAL, ROLLING = 0.005, 0.0001  # unused by condim 3; kept for a condim 4/6 variant
+TORSIONAL, ROLLING = 0.002, 0.0001  # [m]; ROLLING is unused by condim 4
 
 
 class SceneError(SolversError):

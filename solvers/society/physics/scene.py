@@ -27,6 +27,9 @@ TIP_DAMPING = 4.0  # [N s / m] on fingertip slides: about critical for 400 N/m a
 # Frictional to normal impedance of elliptic cones: 1 (the default) lets a held object creep
 # under a steady tangential load; 10 is what MuJoCo advises for grasping.
 IMPRATIO = 10.0
+# A few noslip iterations remove the slow creep soft contacts allow below the friction
+# limit (DexGraspBench uses 2), so an object slips only where friction is exceeded.
+NOSLIP_ITERATIONS = 2
 
 
 @dataclass
@@ -90,6 +93,7 @@ def _options(spec: mujoco.MjSpec, gravity: Array, options: SimulationOptions) ->
     spec.option.iterations = options.solver_iterations
     spec.option.tolerance = 1e-10
     spec.option.impratio = IMPRATIO
+    spec.option.noslip_iterations = NOSLIP_ITERATIONS
 
 
 def _hold_object(spec: mujoco.MjSpec) -> None:
@@ -213,7 +217,7 @@ def hand_scene(
         raise SceneError(f"the palm frame {palm_frame!r} is no URDF link")
     planned = {p.name for p in plans}
     idle = {f: j for f, j in finger_joints.items() if f not in planned}
-    add_actuators(spec, palm_body, plans, idle)
+    add_actuators(spec, palm_body, plans, idle, mass, options.damping_ratio)
     add_object(spec, surface, mass, friction)
     _hold_object(spec)
     _options(spec, gravity, options)
@@ -264,7 +268,7 @@ def fingertip_scene(
             _damp(j, TIP_DAMPING, 0.0)
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], mass=tip_mass)
         body.add_site(name=TIP_SITE.format(name), size=[0.002, 0, 0])
-    add_actuators(spec, spec.worldbody, plans, {})
+    add_actuators(spec, spec.worldbody, plans, {}, mass, options.damping_ratio)
     add_object(spec, surface, mass, friction)
     _hold_object(spec)
     _options(spec, gravity, options)

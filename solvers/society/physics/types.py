@@ -46,6 +46,9 @@ class SimulationOptions:
     max_rotation: float | None = math.radians(15.0)  # [rad]; None: any rotation
     wall_time_limit: float = 30.0  # [s]
     solver_iterations: int = 100
+    # the fingers' impedance damping: each finger's share of the object's mass damped at
+    # this ratio along each stiffness direction (0: stiffness only, the joints' own damping)
+    damping_ratio: float = 1.0
 
 
 @dataclass(frozen=True)
