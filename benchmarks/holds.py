@@ -95,6 +95,7 @@ def run_one(
         "mass": req.object.mass,
         "plan_status": planned.plan.status,
         "plan_holds": planned.plan.forces.holds,
+        "plan_pushes_held": bool(planned.plan.forces.pushes_held),
         "status": sim.status,
         "strict": sim.held_all,
         "dexgraspbench": sim.held_all_dexgraspbench,
@@ -117,17 +118,20 @@ def _rate(rows: list[dict], key: str) -> str:
 def _row(label: str, rows: list[dict]) -> str:
     med = statistics.median(r["wall_s"] for r in rows)
     planned = [r for r in rows if r["plan_holds"]]
+    pushed = [r for r in rows if r.get("plan_pushes_held")]
     return (
         f"| {label} | {len(rows)} | {_rate(rows, 'strict')} | {_rate(rows, 'dexgraspbench')} "
-        f"| {len(planned)} | {_rate(planned, 'strict')} | {med:.2f} |"
+        f"| {len(planned)} | {_rate(planned, 'strict')} "
+        f"| {len(pushed)} | {_rate(pushed, 'strict')} | {med:.2f} |"
     )
 
 
 def markdown(rows: list[dict], examples: list[dict]) -> str:
     out = [
         "| group | plans | held, strict | held, DexGraspBench | plans whose grip holds "
+        "| of those held, strict | plans whose grip holds through the push "
         "| of those held, strict | median wall [s] |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     if rows:
         out.append(_row("all", rows))
