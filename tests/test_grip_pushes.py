@@ -4,11 +4,15 @@ push the sized grip holds through."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
+import grasp_society as gs
 from robot_models.contact import PointContact
 from robot_models.surfaces import Sphere
+from service.examples import examples_dir
 from solvers.society.actuation_agent import simulate_fingertips
 from solvers.society.grip import GripSpec, grip_forces, push_loads
 from solvers.society.holding import free_grip_system
@@ -71,3 +75,33 @@ def test_in_physics_the_weight_only_grip_slips_and_the_sized_grip_holds() -> Non
     _, _, sized = _grip(3, 10.0)
     strong = _simulate(s, contacts, sized.forces.forces)
     assert strong.status == "held", strong.message
+
+
+def _three_points(mass: float | None, force_limit: float, push: float = 10.0) -> dict:
+    req = json.loads((examples_dir() / "analysis_three_points.json").read_text())
+    if mass is not None:
+        req["object"]["mass"] = mass
+    req["force_limit"] = force_limit
+    req["grip"] = {"push_acceleration": push}
+    return req
+
+
+def test_an_analysis_reports_whether_and_how_much_of_the_push_the_grip_holds() -> None:
+    """Three points 120 deg apart on a cylinder's waist carry 0.5 N up plus the weight:
+    without a mass there is no push; with 0.1 kg and strong fingers the whole push is held
+    (and the squeeze exceeds the weight-only one); with fingers of 2 N, which carry the
+    load (1.48 N needs f_n >= 1.48 N at mu 0.5 / 1.5) but not the load plus an upward push
+    of m a' (f_n = 1.48 + 0.1 a' <= 2: a' <= 5.2 m/s^2), the grip is sized for at most
+    that part of the push, and the plan says so."""
+    none = gs.analyze(_three_points(None, 50.0))
+    assert none.forces.pushes_held is None and none.forces.push_sized is None
+    strong = gs.analyze(_three_points(0.1, 50.0))
+    weight_only = gs.analyze(_three_points(0.1, 50.0, push=0.0))
+    assert strong.forces.holds and strong.forces.pushes_held is True
+    assert strong.forces.push_sized == pytest.approx(10.0)
+    assert weight_only.forces.pushes_held is None
+    squeeze = [-float(np.dot(c.force, c.normal)) for c in (strong.contacts + weight_only.contacts)]
+    assert min(squeeze[:3]) > max(squeeze[3:]) + 0.1
+    weak = gs.analyze(_three_points(0.1, 2.0))
+    assert weak.forces.holds and weak.forces.pushes_held is False
+    assert 0.0 < weak.forces.push_sized <= 5.2 + 10.0 / 64
