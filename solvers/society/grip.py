@@ -61,7 +61,7 @@ class GripSpec:
 
 @dataclass(frozen=True)
 class Grip:
-    forces: GraspForces  # the grip's (the load alone where the pushes cannot be held)
+    forces: GraspForces  # sized for push_fraction of the push (0: the load alone)
     pushes: int  # the push cases asked (0: none: no mass or no push acceleration)
     pushes_held: bool  # every push case holds with the forces' own stiffness
     stiffness: Array  # (n, 3, 3) contact coordinates [N/m]: what the packets command
