@@ -143,7 +143,6 @@ class Evaluation:
     pushes: int = 0  # the push cases the grip was sized for (0: no mass or no push)
     pushes_held: bool = False  # the grip also holds through every push (with pushes)
     push_fraction: float = 0.0  # of the asked push the grip is sized for
-    stiffness: Array | None = None  # (n, 3, 3) contact coordinates [N/m] the packets command
 
     @property
     def verdict(self) -> str:
@@ -227,5 +226,4 @@ def evaluate(
         pushes=sized.pushes,
         pushes_held=sized.pushes_held,
         push_fraction=sized.push_fraction,
-        stiffness=sized.stiffness,
     )
