@@ -246,7 +246,8 @@ class ConditioningAgent:
             grip=model.settings.grip,
             grip_system=model.holding.grip_system(state, contacts),
         )
-        model.counter.add(ev.forces.info)
+        for info in ev.infos[1:]:  # the grip's solves (the task error is counted already)
+            model.counter.add(info)
         if status in ("best_effort", "stalled") and ev.task_met and ev.holds:
             status = "met"
         if status in ("best_effort", "stalled", "met"):

@@ -137,7 +137,7 @@ class Evaluation:
     forces: GraspForces  # the grip forces (objective ``grip``)
     contacts: tuple[ContactReport, ...]
     fingers: tuple[FingerReport, ...]
-    infos: tuple[SolveInfo, ...]  # the task error's and the grasp forces' solves
+    infos: tuple[SolveInfo, ...]  # the task error's and every grip solve
     task_met: bool  # ||E|| within TASK_TOLERANCE of ||T||, or force closure for stability
     holds: bool  # grip forces exist: the load is carried with the grip's squeeze and safety
     pushes: int = 0  # the push cases the grip was sized for (0: no mass or no push)
@@ -220,7 +220,7 @@ def evaluate(
         forces=forces,
         contacts=tuple(reports),
         fingers=fingers,
-        infos=(error.info, forces.info),
+        infos=(error.info, *sized.infos),
         task_met=bool(met),
         holds=holds,
         pushes=sized.pushes,

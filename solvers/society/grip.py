@@ -24,7 +24,7 @@ from robot_models.arrays import Array
 from robot_models.contact import PointContact
 from robot_models.hand import Hand
 from solvers.errors import SubproblemError
-from solvers.programs.status import SolverOptions
+from solvers.programs.status import SolveInfo, SolverOptions
 from solvers.society.commands import POINT_TIP_RADIUS, contact_curvature, contact_stiffness
 from solvers.subproblems.contact_system import ContactSystem
 from solvers.subproblems.grasp_forces import GraspForceOptimization, GraspForces
@@ -66,6 +66,7 @@ class Grip:
     pushes_held: bool  # every push case holds with the forces' own stiffness
     stiffness: Array  # (n, 3, 3) contact coordinates [N/m]: what the packets command
     push_fraction: float = 1.0  # of the asked push the forces are sized for (1: all of it)
+    infos: tuple[SolveInfo, ...] = ()  # every grip solve, in order
 
 
 def push_loads(mass: float | None, acceleration: float, R_world_object: Array) -> Array:
@@ -116,12 +117,14 @@ def grip_forces(
     )
     K0 = stiffnesses(contacts, holders, hand, _normals(plain.forces, grip))
     usable = plain.info.status.usable
+    infos = [plain.info]
     if not usable or len(pushes) == 0:
-        return Grip(plain, len(pushes), usable, K0, 1.0 if usable else 0.0)
+        return Grip(plain, len(pushes), usable, K0, 1.0 if usable else 0.0, tuple(infos))
     robust = GraspForceOptimization(system.shape_key, "grip", options, cases=len(pushes))
 
     def solve(increments: Array) -> GraspForces | None:
         res = robust.solve(system, load, grip.min_normal_force, grip.friction_safety, increments)
+        infos.append(res.info)
         return res if res.info.status.usable else None
 
     best: GraspForces | None = None
@@ -138,7 +141,7 @@ def grip_forces(
         fn = new
     if best is not None:
         held = _holds_through(system, best.forces, K, pushes, grip)
-        return Grip(best, len(pushes), held, K, 1.0)
+        return Grip(best, len(pushes), held, K, 1.0, tuple(infos))
     response = stiffness_response(system, K0, pushes)
     lo, hi = 0.0, 1.0
     if response.balanced:  # the largest fraction of the push the fingers can hold
@@ -150,9 +153,9 @@ def grip_forces(
             else:
                 lo, best = mid, res
     if best is None:
-        return Grip(plain, len(pushes), False, K0, 0.0)
+        return Grip(plain, len(pushes), False, K0, 0.0, tuple(infos))
     K = stiffnesses(contacts, holders, hand, _normals(best.forces, grip))
-    return Grip(best, len(pushes), False, K, lo)
+    return Grip(best, len(pushes), False, K, lo, tuple(infos))
 
 
 def _normals(forces: Array, grip: GripSpec) -> Array:
