@@ -7,6 +7,7 @@ packets is an ``error`` result saying so. Wire types are mapped by
 from __future__ import annotations
 
 import hashlib
+from dataclasses import replace
 
 import numpy as np
 
@@ -80,6 +81,13 @@ def run_simulation(
     """The plan ``plan`` of ``req`` executed in physics (wire types in and out)."""
     opts = options or SimulationOptions()
     result = _result(req, plan, hand_commands, opts)
+    if object_mass(req.object) is None and result.status in ("slipped", "dropped"):
+        # the plan's grip carries no weight; the physics needs one: say so where it fails
+        note = (
+            f"; the request gives no object mass: simulated at {result.mass:g} kg, while "
+            "the plan's grip carries no weight (give object.mass)"
+        )
+        result = replace(result, message=result.message + note)
     return simulation_out(simulation_id(plan.id, opts), plan.id, result, opts)
 
 
