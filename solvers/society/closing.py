@@ -45,21 +45,40 @@ class Touch:
     q: Array  # the finger's joints at the touch
 
 
+Sweep = tuple[Array, Array]  # a closing sweep's joints (k, n) and fingertips (k, 3), palm frame
+
+
+def closing_sweeps(hand: Hand, finger: str) -> tuple[Sweep, Sweep]:
+    """The finger's two closing sweeps (lower -> upper, upper -> lower; the abduction at
+    nominal) and their fingertip centres in the palm frame: one kinematics pass, the same
+    for every hand pose."""
+    f = hand.finger(finger)
+    out = []
+    for start, end in ((f.lower, f.upper), (f.upper, f.lower)):
+        a, b = start.copy(), end.copy()
+        a[0] = b[0] = f.nominal[0]
+        Q = a + np.linspace(0.0, 1.0, SWEEP_STEPS + 1)[:, None] * (b - a)
+        out.append((Q, f.batch_tips(Q)))
+    return out[0], out[1]
+
+
 def closing_touches(
-    hand: Hand, finger: str, problem: PlanProblem, T_world_palm: Array
+    hand: Hand,
+    finger: str,
+    problem: PlanProblem,
+    T_world_palm: Array,
+    sweeps: tuple[Sweep, Sweep] | None = None,
 ) -> list[Touch]:
-    """The touches of ``finger`` closing in either sense from the hand pose (0, 1 or 2)."""
+    """The touches of ``finger`` closing in either sense from the hand pose (0, 1 or 2);
+    ``sweeps``: its ``closing_sweeps``, when already computed."""
     f = hand.finger(finger)
     surface = problem.surface
     R, p = T_world_palm[:3, :3], T_world_palm[:3, 3]
     T_object = surface.pose
     touches = []
-    for start, end in ((f.lower, f.upper), (f.upper, f.lower)):
-        a, b = start.copy(), end.copy()
-        a[0] = b[0] = f.nominal[0]
-        Q = a + np.linspace(0.0, 1.0, SWEEP_STEPS + 1)[:, None] * (b - a)
-        # The whole sweep in one kinematics pass and one distance pass (object frame).
-        tips = (f.batch_tips(Q) @ R.T + p - T_object[:3, 3]) @ T_object[:3, :3]
+    for Q, palm_tips in sweeps or closing_sweeps(hand, finger):
+        # The whole sweep in one distance pass (object frame).
+        tips = (palm_tips @ R.T + p - T_object[:3, 3]) @ T_object[:3, :3]
         touching = np.flatnonzero(surface.signed_distances(tips) - f.tip_radius <= 0.0)
         if len(touching) and touching[0] > 0:  # a sweep that starts inside is no opening
             k = int(touching[0])
@@ -68,11 +87,16 @@ def closing_touches(
 
 
 def closing_state(
-    problem: PlanProblem, hand: Hand, clearance: HandClearance | None, T_world_palm: Array
+    problem: PlanProblem,
+    hand: Hand,
+    clearance: HandClearance | None,
+    T_world_palm: Array,
+    sweeps: dict[str, tuple[Sweep, Sweep]] | None = None,
 ) -> GraspState | None:
     """The sites where the hand, closing from ``T_world_palm``, meets the object: the
     clear combination of sweeps with the best-cancelling normals, or None."""
-    touches = [closing_touches(hand, n, problem, T_world_palm) for n in problem.fingers]
+    pre = sweeps or {}
+    touches = [closing_touches(hand, n, problem, T_world_palm, pre.get(n)) for n in problem.fingers]
     if any(not t for t in touches):
         return None
     best: tuple[float, GraspState] | None = None
@@ -112,8 +136,9 @@ def closing_starts(
                 shift[2, 3] = s * extent
                 poses.append(T @ shift)
     out = []
+    sweeps = {n: closing_sweeps(sites.hand, n) for n in problem.fingers}
     for T in poses:
-        state = closing_state(problem, sites.hand, clearance, T)
+        state = closing_state(problem, sites.hand, clearance, T, sweeps)
         if state is None:
             continue
         solved = sites.solve_fingers(state, T)
