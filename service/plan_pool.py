@@ -17,6 +17,7 @@ from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 
 from service.worker import serve
+from service.worker_task import readable
 
 
 @dataclass(eq=False)
@@ -30,21 +31,7 @@ class Worker:
         waiting at most ``timeout`` [s] without blocking the event loop."""
         if self.conn.poll():
             return True
-        loop = asyncio.get_running_loop()
-        ready: asyncio.Future[None] = loop.create_future()
-        fd = self.conn.fileno()
-
-        def wake() -> None:
-            if not ready.done():
-                ready.set_result(None)
-
-        loop.add_reader(fd, wake)
-        try:
-            await asyncio.wait_for(ready, max(timeout, 0.0))
-        except TimeoutError:
-            pass
-        finally:
-            loop.remove_reader(fd)
+        await readable([self.conn.fileno()], timeout)
         return self.conn.poll()
 
 

@@ -66,7 +66,7 @@ async def _reply(
             try:
                 return parent.recv()
             except (EOFError, OSError):
-                await _readable([proc.sentinel], EXIT_WAIT_S)
+                await readable([proc.sentinel], EXIT_WAIT_S)
                 raise on_death(proc.exitcode) from None
         if not proc.is_alive():
             if parent.poll():  # it replied, then ended: the reply counts
@@ -76,10 +76,10 @@ async def _reply(
         if left <= 0:
             proc.kill()
             raise on_timeout()
-        await _readable([parent.fileno(), proc.sentinel], left)
+        await readable([parent.fileno(), proc.sentinel], left)
 
 
-async def _readable(fds: list[int], timeout: float) -> None:
+async def readable(fds: list[int], timeout: float) -> None:
     """Return once one of ``fds`` is readable, or after ``timeout`` [s], without blocking
     the event loop (``loop.add_reader``: no polling)."""
     loop = asyncio.get_running_loop()
