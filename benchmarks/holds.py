@@ -35,40 +35,21 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import numpy as np  # noqa: E402
 
 from benchmarks.grasps import HANDS, SHAPES, suite  # noqa: E402
-from robot_models.registry import load_hand  # noqa: E402
 from robot_models.workspace import BuildParameters  # noqa: E402
 from schemas.commands import HandCommandOut  # noqa: E402
 from schemas.plan import Plan, PlanRequest  # noqa: E402
 from service.examples import EXAMPLE_PLANS, examples_dir  # noqa: E402
-from service.mappers.commands import hand_command_out  # noqa: E402
-from service.mappers.geometry import pose_out_to_matrix  # noqa: E402
 from service.planning import plan_grasp, plan_id  # noqa: E402
 from service.settings import get_settings  # noqa: E402
 from service.simulation import run_simulation  # noqa: E402
-from solvers.society.commands import finger_command  # noqa: E402
+from service.wire_packets import hand_commands_from_wire  # noqa: E402
 
 
 def restiffened(plan: Plan, k_tangent: float) -> HandCommandOut | None:
     """The plan's hand packets with another tangential stiffness (k_n = max(400, k_t))."""
-    if plan.hand is None or plan.hand_pose is None:
-        return None
-    hand = load_hand(plan.hand)
-    T = pose_out_to_matrix(plan.hand_pose)
-    joints = {fo.name: fo.joints for fo in plan.fingers}
-    out = []
-    for c in plan.contacts:
-        if c.finger is None:
-            continue
-        q = np.array([joints[c.finger][j] for j in hand.finger(c.finger).joint_names])
-        force = None if None in c.force else np.array(c.force, dtype=float)
-        k_n = max(400.0, k_tangent)
-        out.append(
-            finger_command(hand, c.finger, q, T, c.position, c.normal, force, k_n, k_tangent)
-        )
-    return hand_command_out(hand.name, out)
+    return hand_commands_from_wire(plan, null_force="none", k_tangent=k_tangent)
 
 
 def run_one(

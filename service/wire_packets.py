@@ -14,13 +14,15 @@ from schemas.commands import HandCommandOut
 from schemas.plan import Plan
 from service.mappers.commands import hand_command_out
 from service.mappers.geometry import pose_out_to_matrix
-from solvers.society.commands import finger_command
+from solvers.society.commands import K_NORMAL, finger_command
 
 
 def hand_commands_from_wire(
-    plan: Plan, null_force: Literal["zero", "none"]
+    plan: Plan, null_force: Literal["zero", "none"], k_tangent: float | None = None
 ) -> HandCommandOut | None:
-    """The hand packets of ``plan``; None when it has no hand or no hand pose."""
+    """The hand packets of ``plan``; None when it has no hand or no hand pose.
+    ``k_tangent`` [N/m]: one fixed tangential stiffness instead of the policy's (the normal
+    then max(K_NORMAL, k_tangent)), for what-ifs."""
     if plan.hand is None or plan.hand_pose is None:
         return None
     hand = load_hand(plan.hand)
@@ -36,5 +38,10 @@ def hand_commands_from_wire(
             force = np.zeros(3) if null_force == "zero" else None
         else:
             force = np.array(c.force, dtype=float)
-        fingers.append(finger_command(hand, c.finger, q, T, c.position, c.normal, force))
+        k = (
+            {}
+            if k_tangent is None
+            else {"k_normal": max(K_NORMAL, k_tangent), "k_tangent": k_tangent}
+        )
+        fingers.append(finger_command(hand, c.finger, q, T, c.position, c.normal, force, **k))
     return hand_command_out(hand.name, fingers)
