@@ -4,8 +4,10 @@ The nearest-surface-point start puts every site on the side of the object the fi
 happen to face, so the sites rarely oppose each other (the Utah/MIT hand's four fingers all
 on the cylinder's near half). This search does what a hand does: from a hand pose, each
 finger closes from an open pre-shape and its site is where its fingertip first touches the
-object. A finger's closing sweep runs between its joint limits (its first joint, the
-abduction, held at nominal), in either sense; of the sweeps that touch, the combination
+object. A finger's closing sweep runs between its joint limits in either sense, its first
+joint (the abduction, or the thumb's rotation) held at nominal; where that sweep misses the
+object, the first joint is held at the next of its quarter points between the limits
+(nearest nominal first) until one touches. Of the sweeps that touch, the combination
 chosen is the one whose contact normals cancel best (sum_i n_i smallest: opposing sites, the
 virtual fingers of Arbib et al.) among those that keep the hand out of the object.
 
@@ -34,6 +36,7 @@ from solvers.society.state import GraspState, Site
 DEPTHS = (1.0, 0.6, 0.3, 0.15, 0.0)  # automatic-pose depths tried (see ``auto_hand_pose``)
 SHIFTS = (-0.4, -0.2, 0.0, 0.2, 0.4)  # across the palm, in units of the object's extent
 SWEEP_STEPS = 40  # joint-space steps of a closing sweep
+SPREADS = 5  # first-joint values a sweep may hold: its limits' quarter points (and nominal)
 MAX_PENETRATION = 0.002  # [m] the deepest a start's links may sit in the object
 
 
@@ -46,19 +49,27 @@ class Touch:
 
 
 Sweep = tuple[Array, Array]  # a closing sweep's joints (k, n) and fingertips (k, 3), palm frame
+Sweeps = tuple[tuple[Sweep, ...], tuple[Sweep, ...]]  # per sense, by first-joint value
 
 
-def closing_sweeps(hand: Hand, finger: str) -> tuple[Sweep, Sweep]:
-    """The finger's two closing sweeps (lower -> upper, upper -> lower; the abduction at
-    nominal) and their fingertip centres in the palm frame: one kinematics pass, the same
+def closing_sweeps(hand: Hand, finger: str) -> Sweeps:
+    """The finger's closing sweeps in each sense (lower -> upper, upper -> lower), one per
+    first-joint value (nominal first, then the quarter points of its range nearest nominal
+    first), and their fingertip centres in the palm frame: one kinematics pass, the same
     for every hand pose."""
     f = hand.finger(finger)
+    spread = np.linspace(f.lower[0], f.upper[0], SPREADS)
+    firsts = [f.nominal[0], *sorted(spread, key=lambda a: abs(a - f.nominal[0]))]
+    firsts = [a for k, a in enumerate(firsts) if all(abs(a - b) > 1e-9 for b in firsts[:k])]
     out = []
     for start, end in ((f.lower, f.upper), (f.upper, f.lower)):
-        a, b = start.copy(), end.copy()
-        a[0] = b[0] = f.nominal[0]
-        Q = a + np.linspace(0.0, 1.0, SWEEP_STEPS + 1)[:, None] * (b - a)
-        out.append((Q, f.batch_tips(Q)))
+        sense = []
+        for first in firsts:
+            a, b = start.copy(), end.copy()
+            a[0] = b[0] = first
+            Q = a + np.linspace(0.0, 1.0, SWEEP_STEPS + 1)[:, None] * (b - a)
+            sense.append((Q, f.batch_tips(Q)))
+        out.append(tuple(sense))
     return out[0], out[1]
 
 
@@ -67,22 +78,25 @@ def closing_touches(
     finger: str,
     problem: PlanProblem,
     T_world_palm: Array,
-    sweeps: tuple[Sweep, Sweep] | None = None,
+    sweeps: Sweeps | None = None,
 ) -> list[Touch]:
-    """The touches of ``finger`` closing in either sense from the hand pose (0, 1 or 2);
-    ``sweeps``: its ``closing_sweeps``, when already computed."""
+    """The touches of ``finger`` closing in either sense from the hand pose (0, 1 or 2: per
+    sense, the first sweep that touches); ``sweeps``: its ``closing_sweeps``, when already
+    computed."""
     f = hand.finger(finger)
     surface = problem.surface
     R, p = T_world_palm[:3, :3], T_world_palm[:3, 3]
     T_object = surface.pose
     touches = []
-    for Q, palm_tips in sweeps or closing_sweeps(hand, finger):
-        # The whole sweep in one distance pass (object frame).
-        tips = (palm_tips @ R.T + p - T_object[:3, 3]) @ T_object[:3, :3]
-        touching = np.flatnonzero(surface.signed_distances(tips) - f.tip_radius <= 0.0)
-        if len(touching) and touching[0] > 0:  # a sweep that starts inside is no opening
-            k = int(touching[0])
-            touches.append(Touch(surface.project(tips[k]), Q[k]))
+    for sense in sweeps or closing_sweeps(hand, finger):
+        for Q, palm_tips in sense:
+            # The whole sweep in one distance pass (object frame).
+            tips = (palm_tips @ R.T + p - T_object[:3, 3]) @ T_object[:3, :3]
+            touching = np.flatnonzero(surface.signed_distances(tips) - f.tip_radius <= 0.0)
+            if len(touching) and touching[0] > 0:  # a sweep that starts inside is no opening
+                k = int(touching[0])
+                touches.append(Touch(surface.project(tips[k]), Q[k]))
+                break
     return touches
 
 
@@ -91,7 +105,7 @@ def closing_state(
     hand: Hand,
     clearance: HandClearance | None,
     T_world_palm: Array,
-    sweeps: dict[str, tuple[Sweep, Sweep]] | None = None,
+    sweeps: dict[str, Sweeps] | None = None,
 ) -> GraspState | None:
     """The sites where the hand, closing from ``T_world_palm``, meets the object: the
     clear combination of sweeps with the best-cancelling normals, or None."""
