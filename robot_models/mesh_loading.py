@@ -29,14 +29,17 @@ import io
 import re
 import struct
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 from numpy.typing import ArrayLike
 
 from robot_models.arrays import Array, IntArray
 from robot_models.errors import ShapeError
 from robot_models.surfaces.mesh import MeshSurface
+
+if TYPE_CHECKING:  # trimesh (~0.3 s to import) is loaded by the functions that read a mesh
+    import trimesh
 
 MAX_FILL_AREA = 0.05  # holes closed only if their patches are at most this share of the area
 MIN_SIZE, MAX_SIZE = 0.005, 2.0  # [m] the largest extent of an object after scaling
@@ -178,6 +181,8 @@ def _fill_holes(mesh: trimesh.Trimesh) -> str | None:
         nv += 1
     if area > MAX_FILL_AREA * float(mesh.area):
         return None
+    import trimesh
+
     filled = trimesh.Trimesh(np.vstack(new_V), np.vstack(new_F), process=False)
     if not filled.is_watertight:
         return None
@@ -219,6 +224,8 @@ def _repair(mesh: trimesh.Trimesh, hull: bool) -> list[str]:
                 'convex hull ("repair": "convex_hull")'
             )
         repairs.append(filled)
+    import trimesh
+
     before = np.asarray(mesh.faces).copy()
     trimesh.repair.fix_normals(mesh, multibody=True)
     if not np.array_equal(before, mesh.faces):
@@ -243,6 +250,8 @@ def load_mesh(
         raise MeshError(f"a mesh's scale must be finite and > 0, got {scale!r}")
     kind = detect_type(data)
     _check_counts(*_declared_counts(data, kind), limits)
+    import trimesh
+
     try:
         loaded = trimesh.load(io.BytesIO(data), file_type=kind, force="mesh", process=True)
     except Exception as exc:  # trimesh's parsers raise what they raise
