@@ -1,0 +1,90 @@
+"""The closing search (solvers/society/closing.py): its sweeps, where they touch, and the
+spread first joint that lets a finger whose nominal sweep misses the object touch it."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from schemas.plan import PlanRequest
+from service.planning import plan_problem
+from solvers.society import closing
+from solvers.society.conditioning_agent import ConditioningAgent
+from solvers.society.initial_state import auto_hand_pose
+
+# The grasp suite's allegro-4f-box-2 (benchmarks/grasps.py, seed 0): a rounded box about
+# 8 cm across, beside which the Allegro's ring finger, abduction at nominal, closes on air.
+BOX = {
+    "hand": "allegro",
+    "object": {
+        "type": "box",
+        "half_extents": [0.0379, 0.043, 0.0409],
+        "edge_radius": 0.006,
+        "pose": {"position": [0.5, 0.0, 0.3], "quaternion": [0.0, 0.0, 0.0, 1.0]},
+        "mass": 0.391,
+    },
+    "fingers": ["thumb", "index", "middle", "ring"],
+    "task": {"stability": [1.0] * 6, "anticipated": [0.0] * 6},
+    "friction": 0.5,
+}
+
+
+def test_sweeps_hold_the_first_joint_at_nominal_then_at_its_quarter_points(allegro):
+    for name in ("thumb", "ring"):
+        f = allegro.finger(name)
+        spread = np.linspace(f.lower[0], f.upper[0], closing.SPREADS)
+        for sense, (start, end) in zip(
+            closing.closing_sweeps(allegro, name),
+            ((f.lower, f.upper), (f.upper, f.lower)),
+            strict=True,
+        ):
+            firsts = [Q[0, 0] for Q, _ in sense]
+            assert firsts[0] == pytest.approx(f.nominal[0])
+            rest = np.array(firsts[1:])
+            # every quarter point once (the one equal to nominal, if any, not repeated)
+            assert all(np.min(np.abs(spread - a)) < 1e-12 for a in rest)
+            assert len(set(np.round(firsts, 12))) == len(firsts)
+            assert np.all(np.diff(np.abs(rest - f.nominal[0])) >= -1e-12)  # nearest first
+            for Q, tips in sense:
+                assert np.all(Q[:, 0] == Q[0, 0])  # the first joint held along the sweep
+                assert Q[0, 1:] == pytest.approx(start[1:])
+                assert Q[-1, 1:] == pytest.approx(end[1:])
+                assert tips == pytest.approx(f.batch_tips(Q))  # palm-frame fingertip centres
+
+
+def test_a_finger_whose_nominal_sweep_misses_touches_with_a_spread_first_joint(
+    allegro, workspace_cache
+):
+    req = PlanRequest.model_validate(BOX)
+    problem = plan_problem(req, *workspace_cache)
+    T = auto_hand_pose(replace(problem, initial_depth=0.3))
+    s, f = problem.surface, allegro.finger("ring")
+    sweeps = closing.closing_sweeps(allegro, "ring")
+    nominal_only = (sweeps[0][:1], sweeps[1][:1])
+    assert closing.closing_touches(allegro, "ring", problem, T, nominal_only) == []
+    touches = closing.closing_touches(allegro, "ring", problem, T, sweeps)
+    assert touches
+    R, p = T[:3, :3], T[:3, 3]
+    for t in touches:
+        assert t.q[0] != pytest.approx(f.nominal[0])
+        assert f.lower[0] - 1e-12 <= t.q[0] <= f.upper[0] + 1e-12
+        tip = s.pose[:3, :3].T @ (R @ f.fingertip(t.q) + p - s.pose[:3, 3])  # object frame
+        # the fingertip sphere touches where the site is: its centre one radius off it
+        assert float(s.signed_distances(tip[None])[0]) <= f.tip_radius + 1e-9
+        assert np.linalg.norm(tip - t.point.position) <= f.tip_radius + 1e-6
+        assert abs(float(s.signed_distances(t.point.position[None])[0])) < 1e-6
+
+
+def test_the_allegro_closes_on_the_box(workspace_cache):
+    req = PlanRequest.model_validate(BOX)
+    problem = plan_problem(req, *workspace_cache)
+    agent = ConditioningAgent(problem)
+    assert agent.model.hand_sites is not None
+    starts = closing.closing_starts(problem, agent.model.hand_sites, agent.clearance)
+    assert starts  # with the first joint at nominal only, the ring finger found none
+    plan = agent.run()
+    assert plan.evaluation.metrics.force_closure
+    assert plan.evaluation.metrics.epsilon > 0
+    assert plan.status == "met"
