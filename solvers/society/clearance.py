@@ -63,8 +63,10 @@ class HandClearance:
         self._req = coal.DistanceRequest()
         self._res = coal.DistanceResult()
 
-    def clearances(self, state: GraspState) -> dict[str, float]:
-        """Per group, the least distance [m] from its geometry to the object (< 0: inside)."""
+    def clearances(self, state: GraspState, only: str | None = None) -> dict[str, float]:
+        """Per group, the least distance [m] from its geometry to the object (< 0: inside);
+        ``only``: that group's alone (a finger's depends on nothing but the hand pose and its
+        own joints)."""
         if state.T_world_palm is None:
             raise SubproblemError("clearance needs the hand pose")
         hand = self.hand
@@ -79,7 +81,7 @@ class HandClearance:
         touching = {self._tip_joint[s.finger] for s in state.sites}
         out: dict[str, float] = {}
         for k, obj in enumerate(self.geom.geometryObjects):
-            if obj.parentJoint in touching:
+            if obj.parentJoint in touching or (only is not None and self.groups[k] != only):
                 continue
             M = T_world_root @ np.asarray(self.gdata.oMg[k].homogeneous)
             self._res.clear()

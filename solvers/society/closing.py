@@ -113,6 +113,10 @@ def closing_state(
     touches = [closing_touches(hand, n, problem, T_world_palm, pre.get(n)) for n in problem.fingers]
     if any(not t for t in touches):
         return None
+    # The idle fingers' parking depends on the hand pose alone: found once for every combination.
+    nominal = {n: hand.finger(n).nominal for n in problem.fingers}
+    parked = park_idle(problem, GraspState(problem.surface, (), T_world_palm, nominal), clearance)
+    idle = {n: q for n, q in parked.joints.items() if n not in nominal}
     best: tuple[float, GraspState] | None = None
     for combo in itertools.product(*touches):
         sites = tuple(
@@ -120,11 +124,10 @@ def closing_state(
             for n, t in zip(problem.fingers, combo, strict=True)
         )
         joints = {n: t.q for n, t in zip(problem.fingers, combo, strict=True)}
-        state = GraspState(problem.surface, sites, T_world_palm, joints)
+        state = GraspState(problem.surface, sites, T_world_palm, {**joints, **idle})
         opposition = float(np.linalg.norm(sum(t.point.normal for t in combo)))
         if best is not None and opposition >= best[0]:
             continue
-        state = park_idle(problem, state, clearance)
         if clearance is not None and clearance.minimum(state) < -MAX_PENETRATION:
             continue
         best = (opposition, state)
