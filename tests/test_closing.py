@@ -5,12 +5,15 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import coal
 import numpy as np
 import pytest
 
+from robot_models.surfaces import Sphere
 from schemas.plan import PlanRequest
 from service.planning import plan_problem
 from solvers.society import closing
+from solvers.society.clearance import hand_clearance
 from solvers.society.conditioning_agent import ConditioningAgent
 from solvers.society.initial_state import auto_hand_pose
 
@@ -88,3 +91,38 @@ def test_the_allegro_closes_on_the_box(workspace_cache):
     assert plan.evaluation.metrics.force_closure
     assert plan.evaluation.metrics.epsilon > 0
     assert plan.status == "met"
+
+
+def test_the_distal_link_beside_the_allegro_fingertip_is_measured(allegro):
+    """The Allegro's distal box is 13.75 mm half-wide beside (its y) and 9.8 mm in front (its
+    x) of a 12 mm fingertip sphere: a near-flat object 1 mm off the fingertip's side is
+    0.75 mm into the box, and 1 mm off its pad is 3.2 mm clear of it."""
+    cl = hand_clearance(allegro)
+    f = allegro.finger("index")
+    T = np.eye(4)  # the palm at the world origin
+    tip_joint = f.chain.joints[-1].joint_id
+    R_big = 0.5  # [m]: within 0.1 um of flat across the box
+    far = Sphere(R_big, _at([10.0, 0.0, 0.0]))
+    assert cl.distal(T, far, "index", f.nominal) > 1.0  # also places the geometry
+    boxes = [
+        k
+        for k, o in enumerate(cl.geom.geometryObjects)
+        if o.parentJoint == tip_joint and not isinstance(o.geometry, coal.Sphere)
+    ]
+    assert len(boxes) == 1
+    M = T @ cl._T_palm_root @ np.asarray(cl.gdata.oMg[boxes[0]].homogeneous)
+    tip = f.fingertip(f.nominal)
+    for axis, expected in ((1, 0.012 + 0.001 - 0.01375), (0, 0.012 + 0.001 - 0.0098)):
+        for sign in (1.0, -1.0):
+            d = sign * M[:3, axis]
+            obj = Sphere(R_big, _at(tip + (f.tip_radius + 0.001 + R_big) * d))
+            assert obj.signed_distances(obj.to_object(tip)[None])[0] - f.tip_radius == (
+                pytest.approx(0.001, abs=1e-9)
+            )
+            assert cl.distal(T, obj, "index", f.nominal) == pytest.approx(expected, abs=2e-5)
+
+
+def _at(p) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T

@@ -16,6 +16,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from robot_models.arrays import Array
 from robot_models.hand import Hand
 from robot_models.spec import ERD_PREFIX, example_robot_data_dir
 from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
@@ -60,6 +61,15 @@ class HandClearance:
                 joint_group[j.joint_id] = name
             self._tip_joint[name] = f.chain.joints[-1].joint_id
         self.groups = [joint_group.get(o.parentJoint, "palm") for o in self.geom.geometryObjects]
+        # fingers whose fingertip is a collision sphere (the others' distal body is not split)
+        self._tip_sphere = {
+            name
+            for name, j in self._tip_joint.items()
+            if any(
+                o.parentJoint == j and isinstance(o.geometry, coal.Sphere)
+                for o in self.geom.geometryObjects
+            )
+        }
         self._req = coal.DistanceRequest()
         self._res = coal.DistanceResult()
 
@@ -97,6 +107,40 @@ class HandClearance:
                 d = _mesh_sign(state.surface, self._res, d)
             g = self.groups[k]
             out[g] = min(out.get(g, np.inf), float(d))
+        return out
+
+    def distal(self, T_world_palm: Array, surface: Surface, finger: str, q: Array) -> float:
+        """The least distance [m] from ``finger``'s distal body, its fingertip sphere left
+        out, to the object, the finger at joints ``q`` (no other joint moves it); inf when
+        the fingertip is no collision sphere (a mesh fingertip is not told from its link)."""
+        if finger not in self._tip_sphere:
+            return np.inf
+        hand = self.hand
+        qq = hand.q_nominal.copy()
+        qq[hand.finger(finger).chain.q_indices] = q
+        pin.updateGeometryPlacements(hand.model, self.data, self.geom, self.gdata, qq)
+        T_world_root = T_world_palm @ self._T_palm_root
+        shape = object_shape(surface)
+        P = surface.pose
+        T_obj = coal.Transform3s(P[:3, :3], P[:3, 3])
+        tip = self._tip_joint[finger]
+        out = np.inf
+        for k, obj in enumerate(self.geom.geometryObjects):
+            if obj.parentJoint != tip or isinstance(obj.geometry, coal.Sphere):
+                continue
+            M = T_world_root @ np.asarray(self.gdata.oMg[k].homogeneous)
+            self._res.clear()
+            d = coal.distance(
+                obj.geometry,
+                coal.Transform3s(M[:3, :3], M[:3, 3]),
+                shape,
+                T_obj,
+                self._req,
+                self._res,
+            )
+            if d > 0 and isinstance(surface, MeshSurface):
+                d = _mesh_sign(surface, self._res, d)
+            out = min(out, float(d))
         return out
 
     def minimum(self, state: GraspState) -> float:

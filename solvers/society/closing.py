@@ -7,7 +7,9 @@ finger closes from an open pre-shape and its site is where its fingertip first t
 object. A finger's closing sweep runs between its joint limits in either sense, its first
 joint (the abduction, or the thumb's rotation) held at nominal; where that sweep misses the
 object, the first joint is held at the next of its quarter points between the limits
-(nearest nominal first) until one touches. Of the sweeps that touch, the combination
+(nearest nominal first) until one touches with the fingertip (a sweep on which the distal
+link, e.g. the Allegro's box, 13.75 mm half-wide beside its 12 mm fingertip sphere, meets
+the object first does not count). Of the sweeps that touch, the combination
 chosen is the one whose contact normals cancel best (sum_i n_i smallest: opposing sites, the
 virtual fingers of Arbib et al.) among those that keep the hand out of the object.
 
@@ -38,6 +40,7 @@ SHIFTS = (-0.4, -0.2, 0.0, 0.2, 0.4)  # across the palm, in units of the object'
 SWEEP_STEPS = 40  # joint-space steps of a closing sweep
 SPREADS = 5  # first-joint values a sweep may hold: its limits' quarter points (and nominal)
 MAX_PENETRATION = 0.002  # [m] the deepest a start's links may sit in the object
+DISTAL_TOLERANCE = 0.0005  # [m] how much nearer than the fingertip its distal link may be
 
 
 @dataclass(frozen=True)
@@ -79,10 +82,14 @@ def closing_touches(
     problem: PlanProblem,
     T_world_palm: Array,
     sweeps: Sweeps | None = None,
+    clearance: HandClearance | None = None,
 ) -> list[Touch]:
     """The touches of ``finger`` closing in either sense from the hand pose (0, 1 or 2: per
-    sense, the first sweep that touches); ``sweeps``: its ``closing_sweeps``, when already
-    computed."""
+    sense, the first sweep whose fingertip touches); ``sweeps``: its ``closing_sweeps``,
+    when already computed. With ``clearance``, a sweep on which the finger's distal link
+    (its collision geometry beside the fingertip sphere) meets the object before the
+    fingertip gives no touch: the hand would hold the object there with the link, not with
+    the fingertip the plan puts the contact on."""
     f = hand.finger(finger)
     surface = problem.surface
     R, p = T_world_palm[:3, :3], T_world_palm[:3, 3]
@@ -95,6 +102,11 @@ def closing_touches(
             touching = np.flatnonzero(surface.signed_distances(tips) - f.tip_radius <= 0.0)
             if len(touching) and touching[0] > 0:  # a sweep that starts inside is no opening
                 k = int(touching[0])
+                if clearance is not None:
+                    d_tip = float(surface.signed_distances(tips[k : k + 1])[0]) - f.tip_radius
+                    d_link = clearance.distal(T_world_palm, surface, finger, Q[k])
+                    if d_link < d_tip - DISTAL_TOLERANCE:
+                        continue  # the distal link touches first: no fingertip touch here
                 touches.append(Touch(surface.project(tips[k]), Q[k]))
                 break
     return touches
@@ -110,7 +122,10 @@ def closing_state(
     """The sites where the hand, closing from ``T_world_palm``, meets the object: the
     clear combination of sweeps with the best-cancelling normals, or None."""
     pre = sweeps or {}
-    touches = [closing_touches(hand, n, problem, T_world_palm, pre.get(n)) for n in problem.fingers]
+    touches = [
+        closing_touches(hand, n, problem, T_world_palm, pre.get(n), clearance)
+        for n in problem.fingers
+    ]
     if any(not t for t in touches):
         return None
     # The idle fingers' parking depends on the hand pose alone: found once for every combination.
