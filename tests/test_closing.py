@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import coal
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from robot_models.surfaces import Sphere
@@ -43,18 +44,20 @@ def test_sweeps_hold_the_first_joint_at_nominal_then_at_its_quarter_points(alleg
             ((f.lower, f.upper), (f.upper, f.lower)),
             strict=True,
         ):
-            firsts = [Q[0, 0] for Q, _ in sense]
+            firsts = [Q[0, 0] for Q, _, _ in sense]
             assert firsts[0] == pytest.approx(f.nominal[0])
             rest = np.array(firsts[1:])
             # every quarter point once (the one equal to nominal, if any, not repeated)
             assert all(np.min(np.abs(spread - a)) < 1e-12 for a in rest)
             assert len(set(np.round(firsts, 12))) == len(firsts)
             assert np.all(np.diff(np.abs(rest - f.nominal[0])) >= -1e-12)  # nearest first
-            for Q, tips in sense:
+            for Q, tips, R in sense:
                 assert np.all(Q[:, 0] == Q[0, 0])  # the first joint held along the sweep
                 assert Q[0, 1:] == pytest.approx(start[1:])
                 assert Q[-1, 1:] == pytest.approx(end[1:])
                 assert tips == pytest.approx(f.batch_tips(Q))  # palm-frame fingertip centres
+                for k in (0, len(Q) // 2, len(Q) - 1):
+                    assert R[k] == pytest.approx(f.tip_pose(Q[k])[:3, :3])
 
 
 def test_a_finger_whose_nominal_sweep_misses_touches_with_a_spread_first_joint(
@@ -103,7 +106,11 @@ def test_the_distal_link_beside_the_allegro_fingertip_is_measured(allegro):
     tip_joint = f.chain.joints[-1].joint_id
     R_big = 0.5  # [m]: within 0.1 um of flat across the box
     far = Sphere(R_big, _at([10.0, 0.0, 0.0]))
-    assert cl.distal(T, far, "index", f.nominal) > 1.0  # also places the geometry
+    T_tip = f.tip_pose(f.nominal)
+    assert cl.distal(T, far, "index", T_tip) > 1.0
+    q_hand = allegro.q_nominal.copy()
+    q_hand[f.chain.q_indices] = f.nominal
+    pin.updateGeometryPlacements(allegro.model, cl.data, cl.geom, cl.gdata, q_hand)
     boxes = [
         k
         for k, o in enumerate(cl.geom.geometryObjects)
@@ -119,7 +126,7 @@ def test_the_distal_link_beside_the_allegro_fingertip_is_measured(allegro):
             assert obj.signed_distances(obj.to_object(tip)[None])[0] - f.tip_radius == (
                 pytest.approx(0.001, abs=1e-9)
             )
-            assert cl.distal(T, obj, "index", f.nominal) == pytest.approx(expected, abs=2e-5)
+            assert cl.distal(T, obj, "index", T_tip) == pytest.approx(expected, abs=2e-5)
 
 
 def _at(p) -> np.ndarray:

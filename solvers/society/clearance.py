@@ -61,15 +61,22 @@ class HandClearance:
                 joint_group[j.joint_id] = name
             self._tip_joint[name] = f.chain.joints[-1].joint_id
         self.groups = [joint_group.get(o.parentJoint, "palm") for o in self.geom.geometryObjects]
-        # fingers whose fingertip is a collision sphere (the others' distal body is not split)
-        self._tip_sphere = {
-            name
-            for name, j in self._tip_joint.items()
-            if any(
-                o.parentJoint == j and isinstance(o.geometry, coal.Sphere)
-                for o in self.geom.geometryObjects
-            )
-        }
+        # Per finger whose fingertip is a collision sphere, the rest of its distal body and
+        # each geometry's placement in the fingertip frame (a finger whose fingertip is a mesh
+        # has none: its fingertip is not told from its link).
+        pin.updateGeometryPlacements(hand.model, self.data, self.geom, self.gdata, hand.q_nominal)
+        self._distal: dict[str, list[tuple[int, Array]]] = {}
+        for name, tip in self._tip_joint.items():
+            on_tip = [k for k, o in enumerate(self.geom.geometryObjects) if o.parentJoint == tip]
+            objects = self.geom.geometryObjects
+            if not any(isinstance(objects[k].geometry, coal.Sphere) for k in on_tip):
+                continue
+            T_root_tip = np.asarray(self.data.oMf[hand.finger(name).chain.tip_frame_id].homogeneous)
+            self._distal[name] = [
+                (k, inverse(T_root_tip) @ np.asarray(self.gdata.oMg[k].homogeneous))
+                for k in on_tip
+                if not isinstance(objects[k].geometry, coal.Sphere)
+            ]
         self._req = coal.DistanceRequest()
         self._res = coal.DistanceResult()
 
@@ -109,29 +116,26 @@ class HandClearance:
             out[g] = min(out.get(g, np.inf), float(d))
         return out
 
-    def distal(self, T_world_palm: Array, surface: Surface, finger: str, q: Array) -> float:
+    def distal(
+        self, T_world_palm: Array, surface: Surface, finger: str, T_palm_tip: Array
+    ) -> float:
         """The least distance [m] from ``finger``'s distal body, its fingertip sphere left
-        out, to the object, the finger at joints ``q`` (no other joint moves it); inf when
-        the fingertip is no collision sphere (a mesh fingertip is not told from its link)."""
-        if finger not in self._tip_sphere:
+        out, to the object, the fingertip frame at ``T_palm_tip`` (``Finger.tip_pose``); inf
+        when the fingertip is no collision sphere (a mesh fingertip is not told from its
+        link)."""
+        geoms = self._distal.get(finger, [])
+        if not geoms:
             return np.inf
-        hand = self.hand
-        qq = hand.q_nominal.copy()
-        qq[hand.finger(finger).chain.q_indices] = q
-        pin.updateGeometryPlacements(hand.model, self.data, self.geom, self.gdata, qq)
-        T_world_root = T_world_palm @ self._T_palm_root
         shape = object_shape(surface)
         P = surface.pose
         T_obj = coal.Transform3s(P[:3, :3], P[:3, 3])
-        tip = self._tip_joint[finger]
+        T_world_tip = T_world_palm @ T_palm_tip
         out = np.inf
-        for k, obj in enumerate(self.geom.geometryObjects):
-            if obj.parentJoint != tip or isinstance(obj.geometry, coal.Sphere):
-                continue
-            M = T_world_root @ np.asarray(self.gdata.oMg[k].homogeneous)
+        for k, T_tip_geom in geoms:
+            M = T_world_tip @ T_tip_geom
             self._res.clear()
             d = coal.distance(
-                obj.geometry,
+                self.geom.geometryObjects[k].geometry,
                 coal.Transform3s(M[:3, :3], M[:3, 3]),
                 shape,
                 T_obj,

@@ -51,15 +51,16 @@ class Touch:
     q: Array  # the finger's joints at the touch
 
 
-Sweep = tuple[Array, Array]  # a closing sweep's joints (k, n) and fingertips (k, 3), palm frame
+Sweep = tuple[Array, Array, Array]  # a closing sweep's joints (k, n), fingertips (k, 3) and
+# fingertip orientations (k, 3, 3), palm frame
 Sweeps = tuple[tuple[Sweep, ...], tuple[Sweep, ...]]  # per sense, by first-joint value
 
 
 def closing_sweeps(hand: Hand, finger: str) -> Sweeps:
     """The finger's closing sweeps in each sense (lower -> upper, upper -> lower), one per
     first-joint value (nominal first, then the quarter points of its range nearest nominal
-    first), and their fingertip centres in the palm frame: one kinematics pass, the same
-    for every hand pose."""
+    first), and their fingertip frames in the palm frame: one kinematics pass, the same for
+    every hand pose."""
     f = hand.finger(finger)
     spread = np.linspace(f.lower[0], f.upper[0], SPREADS)
     firsts = [f.nominal[0], *sorted(spread, key=lambda a: abs(a - f.nominal[0]))]
@@ -71,7 +72,8 @@ def closing_sweeps(hand: Hand, finger: str) -> Sweeps:
             a, b = start.copy(), end.copy()
             a[0] = b[0] = first
             Q = a + np.linspace(0.0, 1.0, SWEEP_STEPS + 1)[:, None] * (b - a)
-            sense.append((Q, f.batch_tips(Q)))
+            tips, R, _ = f.chain.batch_kinematics(Q)
+            sense.append((Q, tips, R))
         out.append(tuple(sense))
     return out[0], out[1]
 
@@ -96,7 +98,7 @@ def closing_touches(
     T_object = surface.pose
     touches = []
     for sense in sweeps or closing_sweeps(hand, finger):
-        for Q, palm_tips in sense:
+        for Q, palm_tips, palm_R in sense:
             # The whole sweep in one distance pass (object frame).
             tips = (palm_tips @ R.T + p - T_object[:3, 3]) @ T_object[:3, :3]
             touching = np.flatnonzero(surface.signed_distances(tips) - f.tip_radius <= 0.0)
@@ -104,7 +106,9 @@ def closing_touches(
                 k = int(touching[0])
                 if clearance is not None:
                     d_tip = float(surface.signed_distances(tips[k : k + 1])[0]) - f.tip_radius
-                    d_link = clearance.distal(T_world_palm, surface, finger, Q[k])
+                    T_palm_tip = np.eye(4)
+                    T_palm_tip[:3, :3], T_palm_tip[:3, 3] = palm_R[k], palm_tips[k]
+                    d_link = clearance.distal(T_world_palm, surface, finger, T_palm_tip)
                     if d_link < d_tip - DISTAL_TOLERANCE:
                         continue  # the distal link touches first: no fingertip touch here
                 touches.append(Touch(surface.project(tips[k]), Q[k]))
