@@ -163,6 +163,35 @@ def test_ellipsoid_reduces_to_sphere() -> None:
         np.testing.assert_allclose(a.shape_operator, b.shape_operator, atol=1e-9)
 
 
+def test_batched_signed_distances_match_the_point_by_point_ones(shape: Surface) -> None:
+    """Every shape's ``signed_distances`` (the ellipsoid's: Newton on all points at once)
+    against ``signed_distance`` point by point (the ellipsoid's: brentq), for points inside,
+    outside, far off, at the centre and on the axes."""
+    r = shape.bounding_radius
+    X = np.vstack(
+        [
+            _probe_points(shape, 300, 7),
+            _probe_points(shape, 20, 8) * 1e-3,
+            _probe_points(shape, 10, 9) * 100.0,
+            np.zeros((1, 3)),
+            0.5 * r * np.eye(3),
+            -2.0 * r * np.eye(3),
+            [[0.0, 0.0, 1e-14]],
+        ]
+    )
+    one = np.array([shape.signed_distance(x) for x in X])
+    many = shape.signed_distances(X)
+    assert many.shape == (len(X),)
+    assert many == pytest.approx(one, rel=1e-12, abs=1e-14)
+
+
+def test_ellipsoid_distances_reduce_to_the_sphere_closed_form() -> None:
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(200, 3)) * 0.05
+    d = Ellipsoid([0.04, 0.04, 0.04]).signed_distances(X)
+    assert d == pytest.approx(np.linalg.norm(X, axis=1) - 0.04, abs=1e-15)
+
+
 def test_box_faces_edges_corners() -> None:
     b = RoundedBox([0.05, 0.03, 0.02], 0.008)
     face = b.project([0.0, 0.0, 0.1])

@@ -16,6 +16,8 @@ from robot_models.arrays import Array
 from robot_models.errors import ShapeError
 from robot_models.surfaces.base import Surface, positive
 
+NEWTON_ITERATIONS = 100  # at most, for ``signed_distances`` (quadratic once near the root)
+
 
 class Ellipsoid(Surface):
     kind = "ellipsoid"
@@ -63,6 +65,40 @@ class Ellipsoid(Surface):
         p = p / np.sqrt(np.sum(p**2 * self._D))  # onto the surface to rounding error
         n, S = self._normal_and_S(p)
         return p, n, S, "surface"
+
+    def signed_distances(self, X: ArrayLike) -> Array:
+        """``signed_distance`` of many object-frame points (N, 3) at once: the same root,
+        found for all points together by Newton's method from the left of it (G is convex
+        and decreasing there, so the iterates rise to the root without overshooting)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if X.ndim != 2 or X.shape[1] != 3:
+            raise ShapeError(f"points must be (N, 3), got {X.shape}")
+        if len(X) == 0:
+            return np.zeros(0)
+        a2 = self.semi_axes**2
+        m = int(np.argmin(self.semi_axes))
+        Y = X.copy()
+        tiny = 1e-12 * float(self.semi_axes.max())
+        small = np.abs(Y[:, m]) < tiny
+        Y[small, m] = np.where(Y[small, m] >= 0, tiny, -tiny)
+        AY2 = (self.semi_axes * Y) ** 2
+        shift = a2 - a2[m]
+        # Left of the root: each term (a_i y_i / (shift_i + s))^2 is 1 at s = |a_i y_i| - shift_i
+        # and the sum is >= 3 at |a_m y_m| / 2, so G >= 0 at the largest of these.
+        s = np.maximum(np.sqrt(AY2[:, m]) / 2.0, (np.sqrt(AY2) - shift).max(axis=1))
+        for _ in range(NEWTON_ITERATIONS):
+            Q = AY2 / (shift + s[:, None]) ** 2
+            G = Q.sum(axis=1) - 1.0
+            dG = -2.0 * (Q / (shift + s[:, None])).sum(axis=1)
+            step = -G / dG
+            s = s + step
+            if np.all(np.abs(step) <= 4 * np.finfo(float).eps * s):
+                break
+        P = a2 * Y / (shift + s[:, None])
+        P = P / np.sqrt(np.sum(P**2 * self._D, axis=1))[:, None]  # onto the surface
+        d = np.linalg.norm(X - P, axis=1)
+        inside = np.sum(X**2 * self._D, axis=1) < 1.0
+        return np.where(inside, -d, d)
 
     def _coordinates(self, p: Array, patch: str) -> tuple[float, float]:
         a, b, c = self.semi_axes
