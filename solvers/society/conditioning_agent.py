@@ -3,10 +3,13 @@
 Policy, as the paper states it: comply with the Object's Prerogative whenever possible, and
 compromise the hand's conditioning if necessary. Each iteration first lets the Object
 Prerogative migrate the sites (a migration the hand can follow is always taken, whatever
-it does to the fingers' conditioning); while the object is not yet satisfied the Hand
-Prerogative also moves the hand frame up the fingers' manipulability fields. Once the
-object is satisfied the task is submitted to the hand, whose virtual displacements lower
-the task error until none does. The agents talk only through the shared state.
+it does to the fingers' conditioning); the object is satisfied when no migration lowers
+the task error or the error is within the task tolerance (``evaluation.TASK_TOLERANCE``
+of ||T||: the task is met, further migration would only chase rounding). While the object
+is not yet satisfied the Hand Prerogative also moves the hand frame up the fingers'
+manipulability fields. Once the object is satisfied the task is submitted to the hand,
+whose virtual displacements lower the task error until none does. The agents talk only
+through the shared state.
 
 Ends: ``converged`` (both satisfied), ``stalled`` (``max_iterations`` used),
 ``deadline`` (``deadline_s`` passed), ``unreachable`` (the fingers cannot reach the initial
@@ -25,7 +28,7 @@ import numpy as np
 from solvers.errors import SubproblemError
 from solvers.society.clearance import hand_clearance
 from solvers.society.closing import closing_starts
-from solvers.society.evaluation import HandPlacement, evaluate, object_task
+from solvers.society.evaluation import TASK_TOLERANCE, HandPlacement, evaluate, object_task
 from solvers.society.grasp_model import GraspModel
 from solvers.society.hand_prerogative import HandPrerogative
 from solvers.society.initial_state import initial_state, reach_initial_sites
@@ -179,6 +182,8 @@ class ConditioningAgent:
                 if step.accepted:
                     state, err = step.state, step.error
                     traj.append(self._record(it, "object", state, err.error))
+                    if err.error <= TASK_TOLERANCE * self.task.size:
+                        object_done = True  # the task is met: the object is satisfied
                 else:
                     object_done = True
                 if hand is not None and not object_done:
