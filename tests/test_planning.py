@@ -141,3 +141,45 @@ def test_finger_contacts_without_a_hand_are_an_invalid_request() -> None:
     bad = good.model_copy(update={"contacts": [ContactSpec.model_construct(finger="index")]})
     with pytest.raises(InvalidRequestError):
         planning.run_analysis(bad)
+
+
+def test_the_kept_plan_reports_every_start_s_solves_and_time(workspace_cache, monkeypatch):
+    """Three fingers on a rounded box at mu 0.3 (the grasp suite's utah_mit-3f-box-2): no
+    start's plan holds, so all the kept starts are planned. Whichever plan is kept (here the
+    first: the ranking is patched to keep it), its solve count and time are the whole run's,
+    not those up to its own end."""
+    req = PlanRequest.model_validate(
+        {
+            "hand": "utah_mit",
+            "object": {
+                "type": "box",
+                "half_extents": [0.0425, 0.0409, 0.033],
+                "edge_radius": 0.0054,
+                "pose": {
+                    "position": [0.5192, 0.0183, 0.286],
+                    "quaternion": [0.0, 0.0, 0.9096368587585099, 0.4154043634676347],
+                },
+                "mass": 0.488,
+            },
+            "fingers": ["thumb", "index", "middle"],
+            "task": {"stability": [1.0] * 6, "anticipated": [0.0] * 6},
+            "friction": 0.3,
+        }
+    )
+    problem = planning.plan_problem(req, *workspace_cache)
+    agent = conditioning_agent.ConditioningAgent(problem)
+    own: list[conditioning_agent.GraspPlan] = []
+    plan_from = agent._plan_from
+
+    def recorded(state, t0):
+        own.append(plan_from(state, t0))
+        return own[-1]
+
+    monkeypatch.setattr(agent, "_plan_from", recorded)
+    monkeypatch.setattr(conditioning_agent, "_quality", lambda p: -p.total_time_s)
+    plan = agent.run()
+    assert len(own) == conditioning_agent.STARTS_KEPT  # none ended the search
+    assert plan.state is own[0].state  # the first plan kept
+    assert plan.total_time_s >= max(p.total_time_s for p in own)
+    assert plan.solves == agent.model.counter.solves > own[0].solves
+    assert plan.solve_time_s == agent.model.counter.solve_time_s

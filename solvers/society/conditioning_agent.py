@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -127,7 +128,14 @@ class ConditioningAgent:
                 plans[-1].status == "met" and (ev.pushes_held or not ev.pushes)
             ):
                 break  # a plan that meets the task and holds through the pushes
-        return max(plans, key=_quality)
+        # The kept plan reports the whole run: every start's solves and time, not only those
+        # up to its own end.
+        return replace(
+            max(plans, key=_quality),
+            solves=model.counter.solves,
+            solve_time_s=model.counter.solve_time_s,
+            total_time_s=time.perf_counter() - t0,
+        )
 
     def _starts(self) -> list[GraspState]:
         """The nearest-surface-point start (when the fingers reach it) and, unless the request
