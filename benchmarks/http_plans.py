@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import queue
 import statistics
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -45,17 +47,28 @@ def in_process(docs: list[dict], cache: Path) -> list[float]:
     return out
 
 
-def over_http(url: str, docs: list[dict], clients: int) -> tuple[list[float], float]:
-    def one(d: dict) -> float:
+def over_http(url: str, docs: list[dict], clients: int) -> tuple[list[float], list[float], float]:
+    """Each client a thread with its own keep-alive ``httpx.Client``, made before the clock
+    starts: a client made per request (``httpx.post``) spends about 60 ms building its TLS
+    context, which is the client's cost, not the service's. Returns the latencies, each
+    plan's own planning time as it reports it (``solver.total_time_s``) and the wall time."""
+    made: queue.Queue[httpx.Client] = queue.Queue()
+    for _ in range(clients):
+        made.put(httpx.Client(timeout=300))
+    local = threading.local()
+
+    def one(d: dict) -> tuple[float, float]:
+        if not hasattr(local, "client"):
+            local.client = made.get_nowait()  # at most ``clients`` threads
         t0 = time.perf_counter()
-        r = httpx.post(url + "/v1/plans", json=d, timeout=300)
+        r = local.client.post(url + "/v1/plans", json=d)
         r.raise_for_status()
-        return time.perf_counter() - t0
+        return time.perf_counter() - t0, float(r.json()["solver"]["total_time_s"])
 
     t0 = time.perf_counter()
     with ThreadPoolExecutor(clients) as ex:
-        lat = list(ex.map(one, docs))
-    return lat, time.perf_counter() - t0
+        out = list(ex.map(one, docs))
+    return [a for a, _ in out], [b for _, b in out], time.perf_counter() - t0
 
 
 def main() -> None:
@@ -74,10 +87,11 @@ def main() -> None:
             time.sleep(0.5)
         over_http(url, requests(args.example, 2, 10_000), 2)  # warm both workers (and builds)
         in_process(requests(args.example, 2, 20_000), cache)  # warm this process
+        # The same requests in process, then over HTTP (new to the server: planned there).
         local = in_process(requests(args.example, n, 0), cache)
-        seq, _ = over_http(url, requests(args.example, n, 1_000), 1)
-        _, wall1 = over_http(url, requests(args.example, n, 2_000), 1)
-        _, wall2 = over_http(url, requests(args.example, n, 3_000), 2)
+        seq, own, _ = over_http(url, requests(args.example, n, 0), 1)
+        _, _, wall1 = over_http(url, requests(args.example, n, 2_000), 1)
+        _, _, wall2 = over_http(url, requests(args.example, n, 3_000), 2)
     finally:
         server.stop()
     m_local, m_http = statistics.median(local), statistics.median(seq)
@@ -86,6 +100,10 @@ def main() -> None:
     print(f"| in process, median per plan | {1e3 * m_local:.1f} ms |")
     print(f"| over HTTP (1 client), median per plan | {1e3 * m_http:.1f} ms |")
     print(f"| overhead per plan (medians' difference) | {1e3 * (m_http - m_local):.1f} ms |")
+    paired = statistics.median(h - x for h, x in zip(seq, local, strict=True))
+    print(f"| overhead per plan (median of each request's difference) | {1e3 * paired:.1f} ms |")
+    beyond = statistics.median(h - p for h, p in zip(seq, own, strict=True))
+    print(f"| latency less the worker's own planning time (median) | {1e3 * beyond:.1f} ms |")
     print(f"| distinct plans / s, 1 client | {n / wall1:.2f} |")
     print(f"| distinct plans / s, 2 clients (2 workers) | {n / wall2:.2f} |")
     print(f"| 2 clients / 1 client | {wall1 / wall2:.2f} |")

@@ -141,7 +141,13 @@ SECTIONS = [
         "Distinct Fig. 5 requests (each a new plan id: the friction differs by 1e-6 steps) "
         "planned in this process and POSTed synchronously to a live server on loopback with 2 "
         "warm plan workers (`service/plan_pool.py`: models kept between plans), once the "
-        "server's workspace warm-up is done. Overhead: the difference of the medians. Targets "
+        "server's workspace warm-up is done; the same requests in process and over HTTP, each "
+        "client a thread with one keep-alive `httpx.Client` (one made per request spends about "
+        "60 ms on its TLS context, the client's cost: before 2026-12-17 this benchmark counted "
+        "it, and compared different requests, and gave 95 ms). Overhead: the medians' "
+        "difference, the median of each request's difference (both carry the noise of "
+        "planning the same request twice), and the latency less the plan's own planning time "
+        "(`solver.total_time_s`, measured in the worker): the service's own share. Targets "
         "(issue 15): at most 10 ms overhead, at least 20 distinct plans/s from 2 clients.",
     ),
 ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import warnings
@@ -23,8 +24,15 @@ _STATUS = {
 
 
 def installed() -> list[str]:
-    """cvxpy's installed solvers, lower case."""
-    return sorted(s.lower() for s in cp.installed_solvers())
+    """cvxpy's installed solvers, lower case (looked up once per process: cvxpy tries to
+    import every solver it knows, 2-3 ms, and what is installed does not change under a
+    running process)."""
+    return list(_installed())
+
+
+@functools.cache
+def _installed() -> tuple[str, ...]:
+    return tuple(sorted(s.lower() for s in cp.installed_solvers()))
 
 
 def _solver_kwargs(name: str, options: SolverOptions) -> dict[str, object]:
