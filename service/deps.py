@@ -67,25 +67,27 @@ def check_plan_request(req: PlanRequest) -> None:
 
 
 # --- injected objects -----------------------------------------------------------------------
+# ``async``: FastAPI runs a plain function dependency in its thread pool, a thread hop per
+# dependency per request (about a millisecond each under load); these only read app.state.
 
 
-def _store(request: Request) -> Store:
+async def _store(request: Request) -> Store:
     return request.app.state.store
 
 
-def _runner(request: Request) -> JobRunner:
+async def _runner(request: Request) -> JobRunner:
     return request.app.state.runner
 
 
-def _models(request: Request) -> ModelPool:
+async def _models(request: Request) -> ModelPool:
     return request.app.state.models
 
 
-def _settings(request: Request) -> Settings:
+async def _settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def require_key(request: Request, x_api_key: Annotated[str | None, Header()] = None) -> None:
+async def require_key(request: Request, x_api_key: Annotated[str | None, Header()] = None) -> None:
     """When the setting ``api_key`` is set, a write needs it in ``X-API-Key`` (401 else)."""
     expected = request.app.state.settings.api_key
     if expected is None:
