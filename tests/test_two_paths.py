@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -116,3 +119,43 @@ def test_unknown_solver_is_an_error_status() -> None:
     s = random_system(rng, 1)
     res = WrenchCapability(s.shape_key, SolverOptions(solver="nope")).solve(s, np.ones(6))
     assert res.info.status == SolveStatus.ERROR and "not installed" in res.info.message
+
+
+def test_cvxpy_status_names_are_cvxpy_s() -> None:
+    """The status map spells cvxpy's names out (so reading it imports nothing): they must be
+    cvxpy's own constants."""
+    import cvxpy as cp
+
+    from solvers.programs.cvx import _STATUS
+
+    assert set(_STATUS) == {
+        cp.OPTIMAL,
+        cp.OPTIMAL_INACCURATE,
+        cp.INFEASIBLE,
+        cp.INFEASIBLE_INACCURATE,
+        cp.UNBOUNDED,
+        cp.UNBOUNDED_INACCURATE,
+        cp.USER_LIMIT,
+        cp.SOLVER_ERROR,
+    }
+
+
+def test_the_direct_path_plans_without_importing_cvxpy() -> None:
+    """A plan on the direct solver path (the default) never imports cvxpy, nor does importing
+    the subproblems; the cvxpy path imports it on first use (its agreement with the direct
+    path: the tests above)."""
+    script = (
+        "import sys\n"
+        "import grasp_society as gs\n"
+        "plan = gs.plan(gs.example('fig4_two_sites'))\n"
+        "import solvers.subproblems.capability, solvers.subproblems.task_error\n"
+        "print('cvxpy' in sys.modules, plan.status)\n"
+        "from solvers.programs.lazy import cvxpy\n"
+        "cvxpy.Variable\n"
+        "print('cvxpy' in sys.modules)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=300
+    ).stdout.split("\n")
+    assert out[0].split() == ["False", "best_effort"]
+    assert out[1] == "True"

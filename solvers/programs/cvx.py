@@ -6,20 +6,24 @@ import functools
 import math
 import time
 import warnings
-
-import cvxpy as cp
+from typing import TYPE_CHECKING
 
 from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
 
-_STATUS = {
-    cp.OPTIMAL: SolveStatus.OPTIMAL,
-    cp.OPTIMAL_INACCURATE: SolveStatus.INACCURATE,
-    cp.INFEASIBLE: SolveStatus.INFEASIBLE,
-    cp.INFEASIBLE_INACCURATE: SolveStatus.INFEASIBLE,
-    cp.UNBOUNDED: SolveStatus.UNBOUNDED,
-    cp.UNBOUNDED_INACCURATE: SolveStatus.UNBOUNDED,
-    cp.USER_LIMIT: SolveStatus.TIME_LIMIT,
-    cp.SOLVER_ERROR: SolveStatus.ERROR,
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import cvxpy as cp
+
+_STATUS = {  # cvxpy's status names (cp.OPTIMAL, ...), spelt out: no import to read them
+    "optimal": SolveStatus.OPTIMAL,
+    "optimal_inaccurate": SolveStatus.INACCURATE,
+    "infeasible": SolveStatus.INFEASIBLE,
+    "infeasible_inaccurate": SolveStatus.INFEASIBLE,
+    "unbounded": SolveStatus.UNBOUNDED,
+    "unbounded_inaccurate": SolveStatus.UNBOUNDED,
+    "user_limit": SolveStatus.TIME_LIMIT,
+    "solver_error": SolveStatus.ERROR,
 }
 
 

@@ -9,8 +9,8 @@ senses) this is the paper's "contact system capability along b_i".
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -24,6 +24,11 @@ from solvers.subproblems.contact_system import ContactSystem, as_shape_key
 from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
 from solvers.subproblems.rank import wrench_space_basis
 from solvers.subproblems.subproblem import Subproblem
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import cvxpy as cp
 
 
 @dataclass(frozen=True)

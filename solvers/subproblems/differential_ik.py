@@ -16,8 +16,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -26,6 +26,11 @@ from solvers.programs.cvx import solve_cvxpy
 from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
 from solvers.subproblems.subproblem import Subproblem
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import cvxpy as cp
 
 
 def box_qp(

@@ -7,11 +7,17 @@ subproblem may hold several copies (one per task wrench).
 
 from __future__ import annotations
 
-import cvxpy as cp
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from solvers.programs.conic import ConicProgram
 from solvers.subproblems.contact_system import ContactSystem, as_shape_key
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import cvxpy as cp
 
 
 class DirectForceSet:

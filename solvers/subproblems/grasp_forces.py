@@ -24,8 +24,8 @@ inside every cone (the SOCP's margin, under sum f_n <= 1, is positive).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -37,6 +37,11 @@ from solvers.programs.status import SolveInfo, SolverOptions
 from solvers.subproblems.contact_system import ContactSystem, as_shape_key
 from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
 from solvers.subproblems.subproblem import Subproblem
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import cvxpy as cp
 
 OBJECTIVES = ("min_internal", "max_margin", "closure", "grip")
 

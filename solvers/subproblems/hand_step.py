@@ -24,8 +24,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -37,6 +37,11 @@ from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolveInfo, SolverOptions
 from solvers.subproblems.reach import FingerReach, ReachParameters, ReachRows, cvxpy_reach
 from solvers.subproblems.subproblem import Subproblem
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import cvxpy as cp
 
 
 def fingertip_motion(p_palm: ArrayLike) -> Array:

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 
 from robot_models.arrays import Array
@@ -29,6 +29,11 @@ from solvers.programs.status import SolveInfo, SolverOptions
 from solvers.subproblems.reach import FingerReach, ReachParameters, ReachRows, cvxpy_reach
 from solvers.subproblems.subproblem import Subproblem
 from solvers.subproblems.task_error import TaskErrorResult
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import cvxpy as cp
 
 
 @dataclass(frozen=True)

@@ -8,13 +8,18 @@ come from joint motions inside the joint limits, J dq = M step, q_min <= q + dq 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 
 from robot_models.arrays import Array
 from solvers.errors import SubproblemError
 from solvers.programs.qp import QuadraticProgram
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import cvxpy as cp
 
 
 @dataclass(frozen=True)

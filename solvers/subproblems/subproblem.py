@@ -26,11 +26,14 @@ A subclass gives only what differs::
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar, Generic, TypeVar
-
-import cvxpy as cp
+from typing import TYPE_CHECKING, Any, ClassVar, Generic, TypeVar
 
 from solvers.programs.status import SolverOptions
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import cvxpy as cp
 
 DataT = TypeVar("DataT")
 ResultT = TypeVar("ResultT")

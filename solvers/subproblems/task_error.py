@@ -22,8 +22,8 @@ sum_k (||e_k|| / ||E||) d||e_k||/ds.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 
 from robot_models.arrays import Array
@@ -37,6 +37,11 @@ from solvers.subproblems.force_set import CvxpyForceSet, DirectForceSet
 from solvers.subproblems.subproblem import Subproblem
 from solvers.subproblems.task import TaskSet
 from solvers.subproblems.task_error_scatter import TaskErrorScatter
+
+if TYPE_CHECKING:
+    import cvxpy as cp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import cvxpy as cp
 
 ERROR_MODELS = ("socp", "paper")
 
