@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import queue
 import statistics
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
@@ -125,10 +127,24 @@ def http_latency(requests_per_level: int) -> list[dict[str, object]]:
         httpx.post(server.url + "/v1/plans", json=plan_body, timeout=300)  # computed once
         for route, body in (("/v1/plans", plan_body), ("/v1/analyses", analysis_body)):
             for clients in (1, 4, 16):
+                # One keep-alive client per thread, made before the clock starts: a client
+                # made per request (httpx.post) spends tens of ms on its TLS context.
+                made: queue.Queue[httpx.Client] = queue.Queue()
+                for _ in range(clients):
+                    made.put(httpx.Client(timeout=120))
+                local = threading.local()
 
-                def one(_: int, route: str = route, body: dict = body) -> float:
+                def one(
+                    _: int,
+                    route: str = route,
+                    body: dict = body,
+                    made: queue.Queue[httpx.Client] = made,
+                    local: threading.local = local,
+                ) -> float:
+                    if not hasattr(local, "client"):
+                        local.client = made.get_nowait()  # at most ``clients`` threads
                     t0 = time.perf_counter()
-                    r = httpx.post(server.url + route, json=body, timeout=120)
+                    r = local.client.post(server.url + route, json=body)
                     r.raise_for_status()
                     return time.perf_counter() - t0
 
