@@ -13,10 +13,9 @@ Two error models:
 Either way the residuals e_k (K, 6) give the error vector E_j = sqrt(sum_k e_kj^2) (the
 deficiency per degree of freedom) and the task error ||E|| = sqrt(sum_k ||e_k||^2).
 
-For the SOCP model the gradient of ||E|| with respect to each contact's position in its
-tangent plane follows from the duals (envelope theorem): with z_k the dual of the k-th
-residual cone's rows, d||e_k||/ds = z_k^T (dG_i/ds) f_i^k, and d||E||/ds =
-sum_k (||e_k|| / ||E||) d||e_k||/ds.
+For the SOCP model the gradient of ||E|| in each contact's tangent plane follows from the
+duals (envelope theorem): with z_k the dual of the k-th residual cone's rows, d||e_k||/ds =
+z_k^T (dG_i/ds) f_i^k and d||E||/ds = sum_k (||e_k|| / ||E||) d||e_k||/ds.
 """
 
 from __future__ import annotations
