@@ -101,11 +101,12 @@ def closing_touches(
         for Q, palm_tips, palm_R in sense:
             # The whole sweep in one distance pass (object frame).
             tips = (palm_tips @ R.T + p - T_object[:3, 3]) @ T_object[:3, :3]
-            touching = np.flatnonzero(surface.signed_distances(tips) - f.tip_radius <= 0.0)
+            gap = surface.signed_distances(tips) - f.tip_radius
+            touching = np.flatnonzero(gap <= 0.0)
             if len(touching) and touching[0] > 0:  # a sweep that starts inside is no opening
                 k = int(touching[0])
                 if clearance is not None:
-                    d_tip = float(surface.signed_distances(tips[k : k + 1])[0]) - f.tip_radius
+                    d_tip = float(gap[k])
                     T_palm_tip = np.eye(4)
                     T_palm_tip[:3, :3], T_palm_tip[:3, 3] = palm_R[k], palm_tips[k]
                     d_link = clearance.distal(T_world_palm, surface, finger, T_palm_tip)
