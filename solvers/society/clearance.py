@@ -101,20 +101,32 @@ class HandClearance:
             if obj.parentJoint in touching or (only is not None and self.groups[k] != only):
                 continue
             M = T_world_root @ np.asarray(self.gdata.oMg[k].homogeneous)
-            self._res.clear()
-            d = coal.distance(
-                obj.geometry,
-                coal.Transform3s(M[:3, :3], M[:3, 3]),
-                shape,
-                T_obj,
-                self._req,
-                self._res,
-            )
-            if d > 0 and isinstance(state.surface, MeshSurface):
-                d = _mesh_sign(state.surface, self._res, d)
+            d = self._distance(k, M, state.surface, shape, T_obj)
             g = self.groups[k]
-            out[g] = min(out.get(g, np.inf), float(d))
+            out[g] = min(out.get(g, np.inf), d)
         return out
+
+    def _distance(
+        self,
+        k: int,
+        M: Array,
+        surface: Surface,
+        shape: coal.CollisionGeometry,
+        T_obj: coal.Transform3s,
+    ) -> float:
+        """Geometry k at world pose M to the object (negative inside, a mesh's sign fixed)."""
+        self._res.clear()
+        d = coal.distance(
+            self.geom.geometryObjects[k].geometry,
+            coal.Transform3s(M[:3, :3], M[:3, 3]),
+            shape,
+            T_obj,
+            self._req,
+            self._res,
+        )
+        if d > 0 and isinstance(surface, MeshSurface):
+            d = _mesh_sign(surface, self._res, d)
+        return float(d)
 
     def distal(
         self, T_world_palm: Array, surface: Surface, finger: str, T_palm_tip: Array
@@ -132,19 +144,7 @@ class HandClearance:
         T_world_tip = T_world_palm @ T_palm_tip
         out = np.inf
         for k, T_tip_geom in geoms:
-            M = T_world_tip @ T_tip_geom
-            self._res.clear()
-            d = coal.distance(
-                self.geom.geometryObjects[k].geometry,
-                coal.Transform3s(M[:3, :3], M[:3, 3]),
-                shape,
-                T_obj,
-                self._req,
-                self._res,
-            )
-            if d > 0 and isinstance(surface, MeshSurface):
-                d = _mesh_sign(surface, self._res, d)
-            out = min(out, float(d))
+            out = min(out, self._distance(k, T_world_tip @ T_tip_geom, surface, shape, T_obj))
         return out
 
     def minimum(self, state: GraspState) -> float:

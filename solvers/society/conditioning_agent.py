@@ -29,7 +29,7 @@ import numpy as np
 from solvers.errors import SubproblemError
 from solvers.society.clearance import hand_clearance
 from solvers.society.closing import closing_starts
-from solvers.society.evaluation import TASK_TOLERANCE, HandPlacement, evaluate, object_task
+from solvers.society.evaluation import HandPlacement, evaluate, object_task, within_tolerance
 from solvers.society.grasp_model import GraspModel
 from solvers.society.hand_prerogative import HandPrerogative
 from solvers.society.initial_state import initial_state, reach_initial_sites
@@ -190,7 +190,7 @@ class ConditioningAgent:
                 if step.accepted:
                     state, err = step.state, step.error
                     traj.append(self._record(it, "object", state, err.error))
-                    if err.error <= TASK_TOLERANCE * self.task.size:
+                    if within_tolerance(err.error, self.task):
                         object_done = True  # the task is met: the object is satisfied
                 else:
                     object_done = True

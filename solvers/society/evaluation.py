@@ -158,6 +158,11 @@ class Evaluation:
         return "the task is met and grip forces hold the object"
 
 
+def within_tolerance(error: float, task: ObjectTask) -> bool:
+    """Whether a task error [task units] is within ``TASK_TOLERANCE`` of ||T||."""
+    return error <= TASK_TOLERANCE * task.size
+
+
 def evaluate(
     surface: Surface,
     contacts: Sequence[PointContact],
@@ -194,7 +199,7 @@ def evaluate(
     sized = grip_forces(held, contacts, holders, hand_model, task.load, pushes, grip, options)
     forces = sized.forces
     met = error.info.status.usable and (
-        error.error <= TASK_TOLERANCE * task.size or (task.stability and metrics.force_closure)
+        within_tolerance(error.error, task) or (task.stability and metrics.force_closure)
     )
     holds = forces.info.status.usable
     # No grip forces: the contacts report none (a failed solve's iterate is no force).
