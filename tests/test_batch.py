@@ -200,15 +200,17 @@ def test_kill_9_leaves_readable_output_and_the_next_run_finishes(tmp_path, env) 
 def test_deadline_kills_records_and_a_second_run_retries(tmp_path, config) -> None:
     """A plan past the batch deadline: its worker is killed, the failure recorded (not
     fatal: the next plan still runs); the next run, without the deadline, retries it."""
-    slow = json.dumps(_example("fig5_index_isotropic", max_iterations=20))
+    # The paper's virtual-displacement hand search: Fig. 7 in about 2.3 s warm here (the default
+    # gradient step plans it in 0.7 s, too near a deadline on a slow machine).
+    slow = json.dumps(_example("fig7_four_fingers", hand_method="virtual"))
     path = _write(tmp_path / "req.jsonl", [slow, json.dumps(_two_sites(0))])
     out = tmp_path / "out"
 
     def local() -> LocalEngine:
         return LocalEngine(config, 1)
 
-    # The hand plan takes over a second; the two-site one about 0.1 s.
-    first = run_batch(path, out, local, config, deadline_s=0.5)
+    # The slow plan takes about 6x the deadline; the two-site one about 0.05 s, 1/7 of it.
+    first = run_batch(path, out, local, config, deadline_s=0.4)
     assert (first.planned, first.failed) == (1, 1)
     failure = json.loads((out / "failures.jsonl").read_text().splitlines()[0])
     assert failure["line"] == 1 and failure["kind"] == "deadline"
