@@ -28,6 +28,11 @@ class SimulationOptions(WireModel):
     max_rotation_deg: Annotated[float, Field(ge=0, le=180, allow_inf_nan=False)] | None = 15.0
     timestep: Annotated[float, Field(ge=1e-4, le=0.005, allow_inf_nan=False)] = 0.001  # [s]
     time_limit_s: Annotated[float, Field(gt=0, le=120, allow_inf_nan=False)] = 30.0
+    # Where the squeeze applies each packet's force: "touch" (x_cmd moved with the point
+    # where the guarded close found the object: the commanded force at the real contact) or
+    # "packet" (x_cmd exactly as the packet gives it: a touch off the planned site adds
+    # K (site - touch) to the force). docs/physics.md.
+    anchor: Literal["touch", "packet"] = "touch"
 
 
 class SimulationRequest(WireModel):

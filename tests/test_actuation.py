@@ -11,6 +11,7 @@ import pytest
 
 from robot_models.hand import Hand
 from robot_models.surfaces import Sphere
+from schemas.plan import PlanRequest
 from solvers.society.actuation_agent import simulate, simulate_fingertips
 from solvers.society.commands import finger_command
 from solvers.society.physics.types import SimulationOptions, SimulationResult
@@ -194,3 +195,25 @@ def test_the_fingers_torques_are_j_transpose_k_times_the_error(utah: Hand) -> No
     expected = f.jacobian(q).T @ (cmd.stiffness @ (target - x))
     assert np.allclose(d.qfrc_actuator[h.dofs], expected, rtol=1e-6, atol=1e-9)
     assert np.allclose(d.qfrc_applied[h.dofs], 0.0, atol=1e-12)
+
+
+def test_the_squeeze_applies_the_packet_force_where_the_finger_touched(workspace_cache) -> None:
+    """The Allegro sphere example: its packets' forces balance the weight, so with each
+    x_cmd moved with the finger's touch (the default anchor) the object hardly moves when the
+    weld lets it go (under 0.5 mm). Executed with x_cmd exactly as the packets give it, a
+    touch off the planned site (the fingertip meets the sphere a few mm early on its oblique
+    close) adds K (site - touch) to each force, and the object moves farther settling."""
+    from schemas.simulation import SimulationOptions as WireOptions
+    from service.examples import examples_dir
+    from service.planning import plan_grasp, plan_id
+    from service.simulation import run_simulation
+
+    req = PlanRequest.model_validate_json((examples_dir() / "allegro_sphere.json").read_text())
+    cache, params = workspace_cache
+    planned = plan_grasp(req, plan_id(req.model_dump_json()), cache, params)
+    settle = {}
+    for anchor in ("touch", "packet"):
+        sim = run_simulation(req, planned.plan, planned.hand_commands, WireOptions(anchor=anchor))
+        settle[anchor] = sim.settle_displacement
+    assert settle["touch"] < 5e-4
+    assert settle["touch"] < settle["packet"]

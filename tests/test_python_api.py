@@ -61,10 +61,10 @@ def test_bad_input_is_an_invalid_request() -> None:
 
 def test_a_failed_simulation_of_a_weightless_request_says_the_mass_was_assumed() -> None:
     """Fig. 4 gives no mass: the physics needs one (0.1 kg) and the plan's grip carries
-    none, so where the object falls the message says so; with a mass it does not."""
+    none, so where the object slips or falls the message says so; with a mass it does not."""
     req = gs.example("fig4_two_sites")
     sim = gs.simulate(req, gs.plan(req))
-    assert sim.status == "dropped" and sim.mass == 0.1
+    assert sim.status in ("slipped", "dropped") and sim.mass == 0.1
     assert "no object mass" in sim.message and "object.mass" in sim.message
     heavy = json.loads(req.model_dump_json())
     heavy["object"]["mass"] = 0.1

@@ -30,6 +30,7 @@ def options_of(o: SimulationOptions) -> DomainOptions:
         max_displacement=disp,
         max_rotation=rot,
         wall_time_limit=o.time_limit_s,
+        anchor=o.anchor,
     )
 
 

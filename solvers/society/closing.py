@@ -15,8 +15,10 @@ virtual fingers of Arbib et al.) among those that keep the hand out of the objec
 
 Hand poses tried: the automatic pose (the palm facing the object's -x side) at several
 depths, each shifted across the palm (along its z axis, where the thumb opposes the fingers)
-by fractions of the object's extent. Every start found is scored by its task error; the
-Conditioning agent plans from the best few and keeps the best plan. Deterministic.
+by fractions of the object's extent, and, when asked, the same poses rolled about the
+approach axis (``starts``: the second round, for grips that must hold a push). Every start
+found is scored (``starts``); the Conditioning agent plans from the best few and keeps the
+best plan. Deterministic.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from robot_models.hand import Hand
 from robot_models.surfaces.base import SurfacePoint
 from solvers.society.clearance import HandClearance
 from solvers.society.holding import HandSites
-from solvers.society.initial_state import auto_hand_pose, park_idle
+from solvers.society.initial_state import auto_hand_pose, park_idle, rolled_pose
 from solvers.society.plan import PlanProblem
 from solvers.society.state import GraspState, Site
 
@@ -155,10 +157,11 @@ def closing_state(
 
 
 def closing_starts(
-    problem: PlanProblem, sites: HandSites, clearance: HandClearance | None
+    problem: PlanProblem, sites: HandSites, clearance: HandClearance | None, roll: float = 0.0
 ) -> list[GraspState]:
     """Every start the closing search finds, fingers solved onto their sites and clear of
-    the object (the IK puts each fingertip the virtual margin off its site)."""
+    the object (the IK puts each fingertip the virtual margin off its site); ``roll``
+    [rad] turns the automatic poses about their approach axis (``rolled_pose``)."""
     if problem.hand_pose is not None:
         poses = [problem.hand_pose]
     else:
@@ -171,7 +174,7 @@ def closing_starts(
             for s in SHIFTS:
                 shift = np.eye(4)
                 shift[2, 3] = s * extent
-                poses.append(T @ shift)
+                poses.append(rolled_pose(problem, T @ shift, roll) if roll else T @ shift)
     out = []
     sweeps = {n: closing_sweeps(sites.hand, n) for n in problem.fingers}
     for T in poses:

@@ -28,24 +28,30 @@ import numpy as np
 
 from solvers.errors import SubproblemError
 from solvers.society.clearance import hand_clearance
-from solvers.society.closing import closing_starts
 from solvers.society.evaluation import HandPlacement, evaluate, object_task, within_tolerance
 from solvers.society.grasp_model import GraspModel
 from solvers.society.hand_prerogative import HandPrerogative
-from solvers.society.initial_state import initial_state, reach_initial_sites
+from solvers.society.initial_state import initial_state
 from solvers.society.object_prerogative import ObjectPrerogative
 from solvers.society.plan import Agent, GraspPlan, PlanProblem, PlanStatus, TrajectoryStep
+from solvers.society.starts import STARTS_KEPT, push_starts, ranked_starts
 from solvers.society.state import GraspState
 from solvers.subproblems.task_error import TaskErrorResult
 
-STARTS_KEPT = 3  # the starts (lowest task error first) a hand plan is planned from
+
+def _done(plan: GraspPlan) -> bool:
+    """The search may stop: the deadline, or the task met with a grip that holds through
+    the pushes."""
+    ev = plan.evaluation
+    return plan.status == "deadline" or (plan.status == "met" and (ev.pushes_held or not ev.pushes))
 
 
-def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, bool, float]:
+def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, float, bool, float]:
     ev = plan.evaluation
     err = ev.error.error if np.isfinite(ev.error.error) else np.inf
     pushes = ev.pushes_held or not ev.pushes
-    return (plan.status == "met", ev.holds, pushes, ev.metrics.force_closure, -err)
+    held = 1.0 if pushes else ev.push_fraction  # of the push, where not all of it
+    return (plan.status == "met", ev.holds, pushes, held, ev.metrics.force_closure, -err)
 
 
 class ConditioningAgent:
@@ -94,17 +100,18 @@ class ConditioningAgent:
         return TrajectoryStep(it, agent, err, T, sites, cond)
 
     def run(self) -> GraspPlan:
-        """Plan from the best few starts (``STARTS_KEPT``, lowest task error first) until one
+        """Plan from the best few starts (``starts``: the first round by task error, then,
+        when no plan holds through the pushes, a second round by the push held) until one
         plan meets the task with a grip that holds through the pushes; keep the best plan:
-        task met and held first, then held through the pushes, then force closure, then the
-        lowest task error (the earliest on ties)."""
+        task met and held first, then held through the pushes (else the most of the push),
+        then force closure, then the lowest task error (the earliest on ties)."""
         t0 = time.perf_counter()
         p, model = self.problem, self.model
         model.deadline = t0 + p.deadline_s
         if model.hand_sites is None:
             return self._plan_from(initial_state(p), t0)
-        starts = self._starts()
-        if not starts:
+        ranked = ranked_starts(p, model, self.clearance)
+        if not ranked:
             state = initial_state(p)
             T = state.T_world_palm
             if T is None or p.hand is None:
@@ -120,14 +127,17 @@ class ConditioningAgent:
                 t0,
                 "a finger cannot reach its initial site from the hand pose",
             )
-        plans = []
-        for start in starts:
+        plans: list[GraspPlan] = []
+        for start in ranked[:STARTS_KEPT]:
             plans.append(self._plan_from(start, t0))
-            ev = plans[-1].evaluation
-            if plans[-1].status == "deadline" or (
-                plans[-1].status == "met" and (ev.pushes_held or not ev.pushes)
-            ):
+            if _done(plans[-1]):
                 break  # a plan that meets the task and holds through the pushes
+        if not _done(plans[-1]) and plans[-1].evaluation.pushes:
+            rest = ranked[STARTS_KEPT:]
+            for start in push_starts(p, model, self.clearance, self.task, rest):
+                plans.append(self._plan_from(start, t0))
+                if _done(plans[-1]):
+                    break
         # The kept plan reports the whole run: every start's solves and time, not only those
         # up to its own end.
         return replace(
@@ -136,28 +146,6 @@ class ConditioningAgent:
             solve_time_s=model.counter.solve_time_s,
             total_time_s=time.perf_counter() - t0,
         )
-
-    def _starts(self) -> list[GraspState]:
-        """The nearest-surface-point start (when the fingers reach it) and, unless the request
-        places the sites itself, the closing search's starts; the best few by task error."""
-        p, model = self.problem, self.model
-        sites = model.hand_sites
-        if sites is None:
-            return [initial_state(p)]
-        found = []
-        nominal = reach_initial_sites(p, model, self.clearance)
-        if nominal is not None:
-            found.append(nominal)
-        if not p.initial_uv and not p.initial_points:
-            found += closing_starts(p, sites, self.clearance)
-        if len(found) <= 1:
-            return found
-        errors = [model.screen_error(s) for s in found]  # ranked loosely, the kept re-solved
-        order = sorted(
-            range(len(found)),
-            key=lambda i: errors[i].error if errors[i].info.status.usable else np.inf,
-        )
-        return [found[i] for i in order[:STARTS_KEPT]]
 
     def _plan_from(self, state: GraspState, t0: float) -> GraspPlan:
         """The two prerogatives from one start, until neither improves."""

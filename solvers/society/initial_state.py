@@ -53,6 +53,16 @@ def auto_hand_pose(problem: PlanProblem, approach: float = 0.0) -> Array:
     return np.asarray(surface.pose @ inverse(T_palm_obj))
 
 
+def rolled_pose(problem: PlanProblem, T_world_palm: Array, angle: float) -> Array:
+    """``T_world_palm`` turned by ``angle`` [rad] about the object's x axis through its
+    centre: the automatic pose's approach axis, so the palm still faces the object."""
+    P = problem.surface.pose
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.eye(4)
+    R[1:3, 1:3] = [[c, -s], [s, c]]
+    return np.asarray(P @ R @ inverse(P) @ T_world_palm)
+
+
 def initial_state(problem: PlanProblem, approach: float = 0.0) -> GraspState:
     """The starting sites (and hand frame, joints not yet solved); ``approach`` [m] brings an
     automatic hand pose that much closer."""

@@ -117,7 +117,14 @@ class Sequence:
         return targets(n)
 
     def squeeze(self, start: dict[str, Array]) -> None:
+        """The targets ramp from where each finger stopped to its x_cmd; anchored at the
+        touch (the default), x_cmd moves with the touch's offset from the planned site."""
         ns = _steps(self.o.squeeze_time, self.o.timestep)
+        if self.o.anchor == "touch":
+            site = {p.name: p.contact for p in self.plans}
+            self.cmd = {
+                n: start[n] + (x - site[n]) if n in self.touched else x for n, x in self.cmd.items()
+            }
         cmd = self.cmd
 
         def targets(i: int) -> dict[str, Array]:

@@ -49,6 +49,11 @@ class SimulationOptions:
     # the fingers' impedance damping: each finger's share of the object's mass damped at
     # this ratio along each stiffness direction (0: stiffness only, the joints' own damping)
     damping_ratio: float = 1.0
+    # where the squeeze applies the packet's force: "touch" moves x_cmd with the point where
+    # the guarded move found the object (x_touch + K^-1 f: the commanded force at the real
+    # contact); "packet" keeps x_cmd as the packet gives it (the planned site + K^-1 f), so
+    # a touch off the site adds K (site - x_touch) to the force
+    anchor: Literal["touch", "packet"] = "touch"
 
 
 @dataclass(frozen=True)

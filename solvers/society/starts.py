@@ -1,0 +1,115 @@
+"""The starts a hand plan is planned from, and the order they are tried in.
+
+**First round**: the nearest-surface-point start (when the fingers reach it) and, unless the
+request places the sites itself, the closing search's starts from the automatic hand pose
+(``closing.closing_starts``), ranked by their task error (screened loosely); the Conditioning
+agent plans from the best ``STARTS_KEPT``.
+
+**Second round**, only when the object has a mass and no plan of the first round meets the
+task with a grip that holds through the pushes (``grip``): the rest of those starts and the
+closing search's starts from the automatic hand pose rolled by +-90 deg about the approach
+axis through the object's centre (``ROLLS``; not with a hand pose the request gives). The
+automatic pose puts the thumb's opposition across gravity, so friction alone carries the
+weight; rolled, the thumb opposes the fingers along gravity and normal forces carry it. The
+task error says nothing of gravity, so these starts are ranked by how much of the push their
+own grip holds (``grip.grip_forces``'s push fraction at the start), then by task error; the
+agent plans from the best ``PUSH_STARTS_KEPT``.
+
+Measured on the grasp suite's 13 plans whose first round held no push
+(``benchmarks/holds.py``): of the closing starts from the unrolled pose, none of the best 3
+by task error held through the push on 12 of them; from the rolled poses, 4 of them had a
+start whose plan did (docs/benchmarks.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from solvers.society.clearance import HandClearance
+from solvers.society.closing import closing_starts
+from solvers.society.evaluation import ObjectTask
+from solvers.society.grasp_model import GraspModel
+from solvers.society.grip import grip_forces, push_loads
+from solvers.society.initial_state import initial_state, reach_initial_sites
+from solvers.society.plan import PlanProblem
+from solvers.society.state import GraspState
+
+STARTS_KEPT = 3  # the first round's starts (lowest task error first)
+PUSH_STARTS_KEPT = 3  # the second round's (most of the push held first)
+ROLLS = (np.pi / 2, -np.pi / 2)  # [rad] the second round's rolls of the automatic hand pose
+
+
+def ranked_starts(
+    problem: PlanProblem, model: GraspModel, clearance: HandClearance | None
+) -> list[GraspState]:
+    """Every first-round start, lowest (loosely screened) task error first."""
+    sites = model.hand_sites
+    if sites is None:
+        return [initial_state(problem)]
+    found = []
+    nominal = reach_initial_sites(problem, model, clearance)
+    if nominal is not None:
+        found.append(nominal)
+    if not problem.initial_uv and not problem.initial_points:
+        found += closing_starts(problem, sites, clearance)
+    return _by_error(model, found)
+
+
+def _by_error(model: GraspModel, found: Sequence[GraspState]) -> list[GraspState]:
+    if len(found) <= 1:
+        return list(found)
+    errors = [model.screen_error(s) for s in found]  # ranked loosely, the kept re-solved
+    order = sorted(
+        range(len(found)),
+        key=lambda i: errors[i].error if errors[i].info.status.usable else np.inf,
+    )
+    return [found[i] for i in order]
+
+
+def push_starts(
+    problem: PlanProblem,
+    model: GraspModel,
+    clearance: HandClearance | None,
+    task: ObjectTask,
+    rest: Sequence[GraspState],
+) -> list[GraspState]:
+    """The second round's starts: ``rest`` (the first round's untried starts) and the
+    rolled poses' closing starts, most of the push held first, then by task error; the
+    best ``PUSH_STARTS_KEPT``."""
+    sites = model.hand_sites
+    if sites is None:
+        return []
+    found = list(rest)
+    if problem.hand_pose is None and not problem.initial_uv and not problem.initial_points:
+        for roll in ROLLS:
+            found += closing_starts(problem, sites, clearance, roll)
+    ranked = _by_error(model, found)
+    held = [push_fraction(problem, model, task, s) for s in ranked]
+    order = sorted(range(len(ranked)), key=lambda i: -held[i])  # stable: ties by task error
+    return [ranked[i] for i in order[:PUSH_STARTS_KEPT]]
+
+
+def push_fraction(
+    problem: PlanProblem, model: GraspModel, task: ObjectTask, state: GraspState
+) -> float:
+    """How much of the push the state's own grip holds (0 to 1; -1 without a grip)."""
+    contacts = model.contacts(state)
+    grip = model.settings.grip
+    pushes = push_loads(task.mass, grip.push_acceleration, state.surface.pose[:3, :3])
+    sized = grip_forces(
+        model.holding.grip_system(state, contacts),
+        contacts,
+        [s.finger for s in state.sites],
+        problem.hand,
+        task.load,
+        pushes,
+        grip,
+        model.settings.options,
+    )
+    for info in sized.infos:
+        model.counter.add(info)
+    if not sized.forces.info.status.usable:
+        return -1.0
+    return 1.0 if sized.pushes_held else float(sized.push_fraction) * 0.999
