@@ -132,7 +132,8 @@ class ConditioningAgent:
             plans.append(self._plan_from(start, t0))
             if _done(plans[-1]):
                 break  # a plan that meets the task and holds through the pushes
-        if not _done(plans[-1]) and plans[-1].evaluation.pushes:
+        in_time = time.perf_counter() - t0 < p.deadline_s
+        if in_time and not _done(plans[-1]) and plans[-1].evaluation.pushes:
             rest = ranked[STARTS_KEPT:]
             for start in push_starts(p, model, self.clearance, self.task, rest):
                 plans.append(self._plan_from(start, t0))

@@ -15,14 +15,15 @@ task error says nothing of gravity, so these starts are ranked by how much of th
 own grip holds (``grip.grip_forces``'s push fraction at the start), then by task error; the
 agent plans from the best ``PUSH_STARTS_KEPT``.
 
-Measured on the grasp suite's 13 plans whose first round held no push
-(``benchmarks/holds.py``): of the closing starts from the unrolled pose, none of the best 3
-by task error held through the push on 12 of them; from the rolled poses, 4 of them had a
-start whose plan did (docs/benchmarks.md).
+Measured on 8 of the grasp suite's requests whose plans failed in physics for want of
+grip (``benchmarks/holds.py``), each planned from every start: on none did a plan from the
+best 3 starts by task error hold through the push; from the rolled poses, 4 of the 6 tried
+had a start whose plan did (docs/benchmarks.md).
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 
 import numpy as np
@@ -86,7 +87,10 @@ def push_starts(
         for roll in ROLLS:
             found += closing_starts(problem, sites, clearance, roll)
     ranked = _by_error(model, found)
-    held = [push_fraction(problem, model, task, s) for s in ranked]
+    held = []
+    for s in ranked:  # screened while the plan's deadline allows (the rest rank last)
+        late = model.deadline is not None and time.perf_counter() > model.deadline
+        held.append(-1.0 if late else push_fraction(problem, model, task, s))
     order = sorted(range(len(ranked)), key=lambda i: -held[i])  # stable: ties by task error
     return [ranked[i] for i in order[:PUSH_STARTS_KEPT]]
 
