@@ -128,7 +128,7 @@ class ConditioningAgent:
                 "a finger cannot reach its initial site from the hand pose",
             )
         plans: list[GraspPlan] = []
-        for start in ranked[:STARTS_KEPT]:
+        for _, start in ranked[:STARTS_KEPT]:
             plans.append(self._plan_from(start, t0))
             if _done(plans[-1]):
                 break  # a plan that meets the task and holds through the pushes

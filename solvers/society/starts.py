@@ -42,31 +42,34 @@ PUSH_STARTS_KEPT = 3  # the second round's (most of the push held first)
 ROLLS = (np.pi / 2, -np.pi / 2)  # [rad] the second round's rolls of the automatic hand pose
 
 
+Start = tuple[float, GraspState]  # a start and its loosely screened task error
+
+
 def ranked_starts(
     problem: PlanProblem, model: GraspModel, clearance: HandClearance | None
-) -> list[GraspState]:
+) -> list[Start]:
     """Every first-round start, lowest (loosely screened) task error first."""
     sites = model.hand_sites
     if sites is None:
-        return [initial_state(problem)]
+        return [(0.0, initial_state(problem))]
     found = []
     nominal = reach_initial_sites(problem, model, clearance)
     if nominal is not None:
         found.append(nominal)
     if not problem.initial_uv and not problem.initial_points:
         found += closing_starts(problem, sites, clearance)
-    return _by_error(model, found)
+    if len(found) == 1:
+        return [(0.0, found[0])]  # nothing to rank
+    return sorted(_screened(model, found), key=lambda s: s[0])
 
 
-def _by_error(model: GraspModel, found: Sequence[GraspState]) -> list[GraspState]:
-    if len(found) <= 1:
-        return list(found)
-    errors = [model.screen_error(s) for s in found]  # ranked loosely, the kept re-solved
-    order = sorted(
-        range(len(found)),
-        key=lambda i: errors[i].error if errors[i].info.status.usable else np.inf,
-    )
-    return [found[i] for i in order]
+def _screened(model: GraspModel, found: Sequence[GraspState]) -> list[Start]:
+    """Each state with its task error to the screen's tolerance (the kept re-solved)."""
+    out = []
+    for state in found:
+        e = model.screen_error(state)
+        out.append((e.error if e.info.status.usable else np.inf, state))
+    return out
 
 
 def push_starts(
@@ -74,7 +77,7 @@ def push_starts(
     model: GraspModel,
     clearance: HandClearance | None,
     task: ObjectTask,
-    rest: Sequence[GraspState],
+    rest: Sequence[Start],
 ) -> list[GraspState]:
     """The second round's starts: ``rest`` (the first round's untried starts) and the
     rolled poses' closing starts, most of the push held first, then by task error; the
@@ -85,14 +88,14 @@ def push_starts(
     found = list(rest)
     if problem.hand_pose is None and not problem.initial_uv and not problem.initial_points:
         for roll in ROLLS:
-            found += closing_starts(problem, sites, clearance, roll)
-    ranked = _by_error(model, found)
+            found += _screened(model, closing_starts(problem, sites, clearance, roll))
+    found.sort(key=lambda s: s[0])
     held = []
-    for s in ranked:  # screened while the plan's deadline allows (the rest rank last)
+    for _, state in found:  # screened while the plan's deadline allows (the rest rank last)
         late = model.deadline is not None and time.perf_counter() > model.deadline
-        held.append(-1.0 if late else push_fraction(problem, model, task, s))
-    order = sorted(range(len(ranked)), key=lambda i: -held[i])  # stable: ties by task error
-    return [ranked[i] for i in order[:PUSH_STARTS_KEPT]]
+        held.append(-1.0 if late else push_fraction(problem, model, task, state))
+    order = sorted(range(len(found)), key=lambda i: -held[i])  # stable: ties by task error
+    return [found[i][1] for i in order[:PUSH_STARTS_KEPT]]
 
 
 def push_fraction(
