@@ -65,6 +65,8 @@ class Simulation(WireModel):
     settle_displacement: Finite | None  # [m] from the planned pose; null: not reached
     settle_rotation: Finite | None  # [rad]
     touched: list[str]  # fingers whose guarded move stopped at contact
+    # [m] per touched finger: from where its guarded move touched to its planned site
+    touch_offsets: dict[str, Finite] = Field(default_factory=dict)
     max_penetration: Finite  # [m] deepest hand-object penetration
     max_contact_force: Finite  # [N] largest hand-object contact force
     commanded_force: bool  # false: the packets command no force (stiffness only)

@@ -197,23 +197,57 @@ def test_the_fingers_torques_are_j_transpose_k_times_the_error(utah: Hand) -> No
     assert np.allclose(d.qfrc_applied[h.dofs], 0.0, atol=1e-12)
 
 
-def test_the_squeeze_applies_the_packet_force_where_the_finger_touched(workspace_cache) -> None:
-    """The Allegro sphere example: its packets' forces balance the weight, so with each
-    x_cmd moved with the finger's touch (the default anchor) the object hardly moves when the
-    weld lets it go (under 0.5 mm). Executed with x_cmd exactly as the packets give it, a
-    touch off the planned site (the fingertip meets the sphere a few mm early on its oblique
-    close) adds K (site - touch) to each force, and the object moves farther settling."""
-    from schemas.simulation import SimulationOptions as WireOptions
+@pytest.fixture(scope="module")
+def allegro_sphere(workspace_cache):
+    """The Allegro sphere example's request and its plan with the hand packets."""
     from service.examples import examples_dir
     from service.planning import plan_grasp, plan_id
-    from service.simulation import run_simulation
 
     req = PlanRequest.model_validate_json((examples_dir() / "allegro_sphere.json").read_text())
     cache, params = workspace_cache
-    planned = plan_grasp(req, plan_id(req.model_dump_json()), cache, params)
+    return req, plan_grasp(req, plan_id(req.model_dump_json()), cache, params)
+
+
+def test_the_squeeze_applies_the_packet_force_where_the_finger_touched(allegro_sphere) -> None:
+    """The Allegro sphere example: its packets' forces balance the weight, so with each
+    x_cmd moved with the finger's touch (the default anchor) the object hardly moves when the
+    weld lets it go (under 0.5 mm). Executed with x_cmd exactly as the packets give it, a
+    touch off the planned site adds K (site - touch) to each force, and the object moves
+    farther settling."""
+    from schemas.simulation import SimulationOptions as WireOptions
+    from service.simulation import run_simulation
+
+    req, planned = allegro_sphere
     settle = {}
     for anchor in ("touch", "packet"):
         sim = run_simulation(req, planned.plan, planned.hand_commands, WireOptions(anchor=anchor))
         settle[anchor] = sim.settle_displacement
     assert settle["touch"] < 5e-4
     assert settle["touch"] < settle["packet"]
+
+
+def test_the_close_ends_along_the_normal_and_touches_near_the_site(
+    allegro_sphere, monkeypatch
+) -> None:
+    """Each guarded move ends along its site's normal (the last ``close_lead``, 1 cm), so
+    every fingertip of the Allegro sphere example touches within 2.5 mm of its planned site,
+    and each nearer than on a close that heads straight for the site from the pre-grasp
+    point (lead 0: an oblique path, on which the fingertip meets the sphere early)."""
+    import dataclasses
+
+    import service.simulation as simulation
+
+    req, planned = allegro_sphere
+    base = simulation.options_of
+    offsets = {}
+    for lead in (0.01, 0.0):
+
+        def options(o, lead=lead):
+            return dataclasses.replace(base(o), close_lead=lead)
+
+        monkeypatch.setattr(simulation, "options_of", options)
+        sim = simulation.run_simulation(req, planned.plan, planned.hand_commands)
+        assert set(sim.touch_offsets) == set(sim.touched) == {"thumb", "index", "middle"}
+        offsets[lead] = sim.touch_offsets
+    assert max(offsets[0.01].values()) < 2.5e-3
+    assert all(offsets[0.01][f] < offsets[0.0][f] for f in offsets[0.0])

@@ -81,6 +81,7 @@ def simulation_out(
         settle_displacement=_finite(r.settle_displacement),
         settle_rotation=_finite(r.settle_rotation),
         touched=list(r.touched),
+        touch_offsets=dict(r.touch_offsets),
         max_penetration=r.max_penetration,
         max_contact_force=r.max_contact_force,
         commanded_force=r.commanded_force,

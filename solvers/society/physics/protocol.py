@@ -12,6 +12,7 @@ it held.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 
@@ -37,6 +38,20 @@ HOLD_TIME = 0.1  # [s] after the approach and after the squeeze
 
 def _steps(t: float, dt: float) -> int:
     return max(1, round(t / dt))
+
+
+def _length(path: tuple[Array, ...]) -> float:
+    return float(sum(np.linalg.norm(b - a) for a, b in itertools.pairwise(path)))
+
+
+def _along(path: tuple[Array, ...], s: float) -> Array:
+    """The point ``s`` [m] along the polyline ``path`` (its end beyond it)."""
+    for a, b in itertools.pairwise(path):
+        step = float(np.linalg.norm(b - a))
+        if s <= step:
+            return np.asarray(a + (b - a) * (s / max(step, 1e-12)))
+        s -= step
+    return np.asarray(path[-1])
 
 
 class Sequence:
@@ -72,6 +87,7 @@ class Sequence:
         self.pre = {p.name: p.preshape for p in plans}
         self.cmd = {p.name: p.x_cmd for p in plans}
         self.touched: list[str] = []
+        self.offsets: list[tuple[str, float]] = []  # each touch's distance from its site
         self.directions: list[DirectionResult] = []
         self.settle = (math.nan, math.nan)
         self.hold_n = _steps(HOLD_TIME, options.timestep)
@@ -88,30 +104,31 @@ class Sequence:
         self.r.step(n + self.hold_n, lambda i: self.pre, self.q_pre, palm)
 
     def close(self) -> dict[str, Array]:
-        """Guarded moves; the targets where they stopped (or ended, untouched)."""
-        pre = self.pre
-        goal = {p.name: p.contact for p in self.plans}
-        dist = {n: float(np.linalg.norm(goal[n] - pre[n])) for n in pre}
-        unit = {n: (goal[n] - pre[n]) / max(1e-9, dist[n]) for n in pre}
+        """Guarded moves; the targets where they stopped (or ended, untouched). Each target
+        runs from the pre-grasp point to ``close_lead`` off the site along its normal, then
+        along the normal through the site (``GUARD_OVERTRAVEL`` past it): the fingertip
+        meets the object where it was planned to, not early on an oblique path."""
+        paths, site = {}, {p.name: p.contact for p in self.plans}
+        for p in self.plans:
+            normal = -p.offset / max(1e-12, float(np.linalg.norm(p.offset)))  # outward
+            lead = p.contact + self.o.close_lead * normal
+            paths[p.name] = (self.pre[p.name], lead, p.contact - GUARD_OVERTRAVEL * normal)
         stopped: dict[str, Array] = {}
         step_len = self.o.close_speed * self.o.timestep
 
         def targets(i: int) -> dict[str, Array]:
-            return {
-                n: stopped[n]
-                if n in stopped
-                else pre[n] + unit[n] * min(dist[n] + GUARD_OVERTRAVEL, (i + 1) * step_len)
-                for n in pre
-            }
+            s = (i + 1) * step_len
+            return {n: stopped[n] if n in stopped else _along(paths[n], s) for n in paths}
 
         def guard() -> bool:
             for n in self.r.touching():
                 if n not in stopped:
                     stopped[n] = self.r.x(n)
                     self.touched.append(n)
-            return len(stopped) == len(pre)
+                    self.offsets.append((n, float(np.linalg.norm(stopped[n] - site[n]))))
+            return len(stopped) == len(paths)
 
-        travel = max(dist.values()) + GUARD_OVERTRAVEL
+        travel = max(_length(path) for path in paths.values())
         n = _steps(travel / self.o.close_speed, self.o.timestep) + self.hold_n
         self.r.step(n, targets, self.q_ref, after=guard)
         return targets(n)
@@ -185,6 +202,7 @@ class Sequence:
             self.settle[0],
             self.settle[1],
             tuple(self.touched),
+            tuple(self.offsets),
             self.r.penetration,
             self.r.force,
             self.r.steps * self.o.timestep,

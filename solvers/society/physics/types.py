@@ -39,6 +39,7 @@ class SimulationOptions:
     settle_time: float = 0.5  # [s] under gravity before the pushes
     approach_time: float = 0.3  # [s] palm from the approach pose to the hand pose
     close_speed: float = 0.1  # [m/s] of each fingertip's guarded move
+    close_lead: float = 0.01  # [m] each guarded move ends along the site's normal this far
     squeeze_time: float = 0.2  # [s] ramp of the targets from the touch to x_cmd
     preshape_clearance: float = 0.02  # [m] fingertips off the object in the pre-grasp
     approach_distance: float = 0.05  # [m] along the palm's -x axis
@@ -75,6 +76,8 @@ class SimulationResult:
     settle_displacement: float = math.nan  # [m] from the planned pose after settling
     settle_rotation: float = math.nan  # [rad]
     touched: tuple[str, ...] = ()  # fingers whose guarded move stopped at contact
+    # [m] per touched finger: from where its guarded move touched to its planned site
+    touch_offsets: tuple[tuple[str, float], ...] = ()
     max_penetration: float = 0.0  # [m] deepest hand-object penetration, whole run
     max_contact_force: float = 0.0  # [N] largest hand-object contact force, whole run
     simulated_time: float = 0.0  # [s]
