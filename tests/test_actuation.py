@@ -229,10 +229,11 @@ def test_the_squeeze_applies_the_packet_force_where_the_finger_touched(allegro_s
 def test_the_close_ends_along_the_normal_and_touches_near_the_site(
     allegro_sphere, monkeypatch
 ) -> None:
-    """Each guarded move ends along its site's normal (the last ``close_lead``, 1 cm), so
-    every fingertip of the Allegro sphere example touches within 2.5 mm of its planned site,
-    and each nearer than on a close that heads straight for the site from the pre-grasp
-    point (lead 0: an oblique path, on which the fingertip meets the sphere early)."""
+    """Each guarded move waits 1 cm off its site (``close_dwell``: the fingertips catch up
+    with their targets) and ends along the site's normal (``close_lead``), so every
+    fingertip of the Allegro sphere example touches within 2.5 mm of its planned site, and
+    each nearer than on a close that heads straight for the site from the pre-grasp point
+    without waiting (an oblique path, on which the fingertip meets the sphere early)."""
     import dataclasses
 
     import service.simulation as simulation
@@ -243,7 +244,9 @@ def test_the_close_ends_along_the_normal_and_touches_near_the_site(
     for lead in (0.01, 0.0):
 
         def options(o, lead=lead):
-            return dataclasses.replace(base(o), close_lead=lead)
+            plain = base(o)
+            dwell = plain.close_dwell if lead else 0.0
+            return dataclasses.replace(plain, close_lead=lead, close_dwell=dwell)
 
         monkeypatch.setattr(simulation, "options_of", options)
         sim = simulation.run_simulation(req, planned.plan, planned.hand_commands)

@@ -47,6 +47,17 @@ class RoundedBox(Surface):
         q = np.clip(x, -self._inner, self._inner)
         return bool(np.linalg.norm(x - q) < self.edge_radius)
 
+    def signed_distances(self, X: ArrayLike) -> Array:
+        """``signed_distance`` of many object-frame points (N, 3) at once, in closed form:
+        with o = |x| - (e - rho), the distance to the inner box ||max(o, 0)|| outside it
+        (and max_k o_k <= 0 inside it), less rho."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if X.ndim != 2 or X.shape[1] != 3:
+            raise ShapeError(f"points must be (N, 3), got {X.shape}")
+        over = np.abs(X) - self._inner
+        outside = np.linalg.norm(np.maximum(over, 0.0), axis=1)
+        return np.asarray(outside + np.minimum(over.max(axis=1), 0.0) - self.edge_radius)
+
     def _closest(self, x: Array) -> tuple[Array, Array, Array, str]:
         c, rho = self._inner, self.edge_radius
         over = np.abs(x) - c

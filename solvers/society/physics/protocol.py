@@ -105,20 +105,32 @@ class Sequence:
 
     def close(self) -> dict[str, Array]:
         """Guarded moves; the targets where they stopped (or ended, untouched). Each target
-        runs from the pre-grasp point to ``close_lead`` off the site along its normal, then
-        along the normal through the site (``GUARD_OVERTRAVEL`` past it): the fingertip
+        runs from the pre-grasp point to ``close_lead`` off the site along its normal; the
+        targets wait there ``close_dwell`` after the last arrives (the fingers' joint
+        damping lets a fingertip lag its moving target by millimetres); then each runs
+        along its normal through the site (``GUARD_OVERTRAVEL`` past it): the fingertip
         meets the object where it was planned to, not early on an oblique path."""
-        paths, site = {}, {p.name: p.contact for p in self.plans}
+        o, site = self.o, {p.name: p.contact for p in self.plans}
+        legs = {}
         for p in self.plans:
             normal = -p.offset / max(1e-12, float(np.linalg.norm(p.offset)))  # outward
-            lead = p.contact + self.o.close_lead * normal
-            paths[p.name] = (self.pre[p.name], lead, p.contact - GUARD_OVERTRAVEL * normal)
+            lead = p.contact + o.close_lead * normal
+            legs[p.name] = ((self.pre[p.name], lead), (lead, p.contact - GUARD_OVERTRAVEL * normal))
         stopped: dict[str, Array] = {}
-        step_len = self.o.close_speed * self.o.timestep
+        reach = max(_length(first) for first, _ in legs.values())
+        t_final = reach / o.close_speed + o.close_dwell  # [s] when the last legs start
 
         def targets(i: int) -> dict[str, Array]:
-            s = (i + 1) * step_len
-            return {n: stopped[n] if n in stopped else _along(paths[n], s) for n in paths}
+            t = (i + 1) * o.timestep
+            out = {}
+            for n, (first, last) in legs.items():
+                if n in stopped:
+                    out[n] = stopped[n]
+                elif t < t_final:
+                    out[n] = _along(first, t * o.close_speed)
+                else:
+                    out[n] = _along(last, (t - t_final) * o.close_speed)
+            return out
 
         def guard() -> bool:
             for n in self.r.touching():
@@ -126,10 +138,10 @@ class Sequence:
                     stopped[n] = self.r.x(n)
                     self.touched.append(n)
                     self.offsets.append((n, float(np.linalg.norm(stopped[n] - site[n]))))
-            return len(stopped) == len(paths)
+            return len(stopped) == len(legs)
 
-        travel = max(_length(path) for path in paths.values())
-        n = _steps(travel / self.o.close_speed, self.o.timestep) + self.hold_n
+        final = max(_length(last) for _, last in legs.values())
+        n = _steps(t_final + final / o.close_speed, o.timestep) + self.hold_n
         self.r.step(n, targets, self.q_ref, after=guard)
         return targets(n)
 

@@ -40,6 +40,7 @@ class SimulationOptions:
     approach_time: float = 0.3  # [s] palm from the approach pose to the hand pose
     close_speed: float = 0.1  # [m/s] of each fingertip's guarded move
     close_lead: float = 0.01  # [m] each guarded move ends along the site's normal this far
+    close_dwell: float = 0.2  # [s] the targets wait at their lead points before that
     squeeze_time: float = 0.2  # [s] ramp of the targets from the touch to x_cmd
     preshape_clearance: float = 0.02  # [m] fingertips off the object in the pre-grasp
     approach_distance: float = 0.05  # [m] along the palm's -x axis
