@@ -66,7 +66,9 @@ async def _reply(
             try:
                 return parent.recv()
             except (EOFError, OSError):
-                await readable([proc.sentinel], EXIT_WAIT_S)
+                # Its pipe closes as it exits, a moment before the exit can be reaped: join
+                # it (in a thread: the loop runs on) so the exit code is known.
+                await asyncio.to_thread(proc.join, EXIT_WAIT_S)
                 raise on_death(proc.exitcode) from None
         if not proc.is_alive():
             if parent.poll():  # it replied, then ended: the reply counts
