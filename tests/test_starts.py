@@ -82,3 +82,55 @@ def test_the_second_round_finds_a_grip_that_holds_through_the_push(
     # turned off the object's z axis, where the automatic pose puts it.
     T = plan.state.T_world_palm
     assert T is not None and abs(float(T[:3, 1] @ np.array([0.0, 0.0, 1.0]))) < 0.5
+
+
+# The grasp suite's allegro-3f-ellipsoid-2: the Allegro's distal boxes (13.75 mm half-wide
+# beside its 12 mm fingertip spheres) end nearer the ellipsoid than the fingertips in some
+# starts' plans; in physics those boxes, not the fingertips, met the object.
+ELLIPSOID = {
+    "hand": "allegro",
+    "object": {
+        "type": "ellipsoid",
+        "pose": {
+            "position": [0.489, -0.0055, 0.2967],
+            "quaternion": [0.0, 0.0, 0.8027659921854486, 0.5962941906395803],
+        },
+        "mass": 0.294,
+        "semi_axes": [0.0284, 0.0372, 0.025],
+    },
+    "fingers": ["thumb", "index", "middle"],
+    "task": {"stability": [1.0] * 6, "anticipated": [0.0] * 6},
+    "friction": 0.3,
+}
+
+
+def test_a_plan_held_by_a_distal_link_is_not_kept(workspace_cache, monkeypatch) -> None:
+    """Some starts' plans end with a distal link nearer the object than its fingertip (the
+    fingertip's gap measured independently, by ``HandPlacement.gap``); the search goes on
+    past them, and the kept plan is held by the fingertips and holds through the pushes."""
+    from solvers.society.evaluation import HandPlacement
+
+    agent = ConditioningAgent(plan_problem(PlanRequest.model_validate(ELLIPSOID), *workspace_cache))
+    own: list[conditioning_agent.GraspPlan] = []
+    plan_from = agent._plan_from
+
+    def recorded(state, t0):
+        own.append(plan_from(state, t0))
+        return own[-1]
+
+    monkeypatch.setattr(agent, "_plan_from", recorded)
+    plan = agent.run()
+    flagged = [p for p in own if p.distal_first]
+    assert flagged, "no plan had a distal link first: nothing was checked"
+    hand, clearance = agent.problem.hand, agent.clearance
+    assert hand is not None and clearance is not None
+    for p in flagged:
+        st = p.state
+        place = HandPlacement(hand, st.T_world_palm, st.joints)
+        for finger in p.distal_first:
+            T_tip = hand.finger(finger).tip_pose(st.joints[finger])
+            link = clearance.distal(st.T_world_palm, st.surface, finger, T_tip)
+            assert link < place.gap(st.surface, finger)
+        assert "distal links" in p.message or p.status != "met"
+    assert plan.status == "met" and not plan.distal_first
+    assert plan.evaluation.pushes_held

@@ -40,6 +40,9 @@ def object_shape(surface: Surface) -> coal.CollisionGeometry:
     raise SubproblemError(f"no collision shape for a {surface.kind}")
 
 
+DISTAL_TOLERANCE = 0.0005  # [m] how much nearer than the fingertip a distal link may be
+
+
 class HandClearance:
     def __init__(self, hand: Hand) -> None:
         self.hand = hand
@@ -146,6 +149,26 @@ class HandClearance:
         for k, T_tip_geom in geoms:
             out = min(out, self._distance(k, T_world_tip @ T_tip_geom, surface, shape, T_obj))
         return out
+
+    def distal_first(
+        self, state: GraspState, tolerance: float = DISTAL_TOLERANCE
+    ) -> tuple[str, ...]:
+        """The fingers holding a site whose distal body (``distal``) is nearer the object
+        than their fingertip sphere by more than ``tolerance`` [m]: closing the last
+        millimetres onto the site, that link, not the fingertip, meets the object."""
+        T = state.T_world_palm
+        if T is None:
+            return ()
+        out = []
+        for site in state.sites:
+            f = self.hand.finger(site.finger)
+            T_palm_tip = f.tip_pose(state.joints[site.finger])
+            tip = T[:3, :3] @ T_palm_tip[:3, 3] + T[:3, 3]
+            surface = state.surface
+            gap = float(surface.signed_distance(surface.to_object(tip))) - f.tip_radius
+            if self.distal(T, surface, site.finger, T_palm_tip) < gap - tolerance:
+                out.append(site.finger)
+        return tuple(out)
 
     def minimum(self, state: GraspState) -> float:
         c = self.clearances(state)

@@ -31,7 +31,7 @@ import numpy as np
 from robot_models.arrays import Array
 from robot_models.hand import Hand
 from robot_models.surfaces.base import SurfacePoint
-from solvers.society.clearance import HandClearance
+from solvers.society.clearance import DISTAL_TOLERANCE, HandClearance
 from solvers.society.holding import HandSites
 from solvers.society.initial_state import auto_hand_pose, park_idle, rolled_pose
 from solvers.society.plan import PlanProblem
@@ -42,7 +42,6 @@ SHIFTS = (-0.4, -0.2, 0.0, 0.2, 0.4)  # across the palm, in units of the object'
 SWEEP_STEPS = 40  # joint-space steps of a closing sweep
 SPREADS = 5  # first-joint values a sweep may hold: its limits' quarter points (and nominal)
 MAX_PENETRATION = 0.002  # [m] the deepest a start's links may sit in the object
-DISTAL_TOLERANCE = 0.0005  # [m] how much nearer than the fingertip its distal link may be
 
 
 @dataclass(frozen=True)

@@ -41,17 +41,20 @@ from solvers.subproblems.task_error import TaskErrorResult
 
 def _done(plan: GraspPlan) -> bool:
     """The search may stop: the deadline, or the task met with a grip that holds through
-    the pushes."""
+    the pushes, held by the fingertips (no distal link nearer the object than its
+    fingertip)."""
     ev = plan.evaluation
-    return plan.status == "deadline" or (plan.status == "met" and (ev.pushes_held or not ev.pushes))
+    held = plan.status == "met" and (ev.pushes_held or not ev.pushes)
+    return plan.status == "deadline" or (held and not plan.distal_first)
 
 
-def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, float, bool, float]:
+def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, float, bool, bool, float]:
     ev = plan.evaluation
     err = ev.error.error if np.isfinite(ev.error.error) else np.inf
     pushes = ev.pushes_held or not ev.pushes
     held = 1.0 if pushes else ev.push_fraction  # of the push, where not all of it
-    return (plan.status == "met", ev.holds, pushes, held, ev.metrics.force_closure, -err)
+    tips = not plan.distal_first
+    return (plan.status == "met", ev.holds, pushes, held, tips, ev.metrics.force_closure, -err)
 
 
 class ConditioningAgent:
@@ -254,9 +257,13 @@ class ConditioningAgent:
             status = "met"
         if status in ("best_effort", "stalled", "met"):
             message = "; ".join(m for m in (message, ev.verdict) if m)
-        clearance = (
-            self.clearance.clearances(state) if self.clearance is not None and state.joints else {}
-        )
+        clearance: dict[str, float] = {}
+        distal: tuple[str, ...] = ()
+        if self.clearance is not None and state.joints:
+            clearance = self.clearance.clearances(state)
+            distal = self.clearance.distal_first(state)
+        if distal and status == "met":
+            message += f"; the distal links of {', '.join(distal)} are nearer than their fingertips"
         return GraspPlan(
             status,
             state,
@@ -270,6 +277,7 @@ class ConditioningAgent:
             message,
             model.settings.grip,
             self.task.load,
+            distal,
         )
 
 

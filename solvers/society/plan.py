@@ -87,6 +87,8 @@ class GraspPlan:
     message: str = ""
     grip: GripSpec = field(default_factory=GripSpec)  # what the grip forces were asked
     load: Array = field(default_factory=lambda: np.zeros(6))  # what the fingers exert
+    # fingers whose distal link is nearer the object than their fingertip (``clearance``)
+    distal_first: tuple[str, ...] = ()
 
     @property
     def error(self) -> TaskErrorResult:
