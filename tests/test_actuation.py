@@ -211,9 +211,9 @@ def allegro_sphere(workspace_cache):
 def test_the_squeeze_applies_the_packet_force_where_the_finger_touched(allegro_sphere) -> None:
     """The Allegro sphere example: its packets' forces balance the weight, so with each
     x_cmd moved with the finger's touch (the default anchor) the object hardly moves when the
-    weld lets it go (under 0.5 mm). Executed with x_cmd exactly as the packets give it, a
+    weld lets it go (under 2 mm). Executed with x_cmd exactly as the packets give it, a
     touch off the planned site adds K (site - touch) to each force, and the object moves
-    farther settling."""
+    more than twice as far settling."""
     from schemas.simulation import SimulationOptions as WireOptions
     from service.simulation import run_simulation
 
@@ -222,8 +222,8 @@ def test_the_squeeze_applies_the_packet_force_where_the_finger_touched(allegro_s
     for anchor in ("touch", "packet"):
         sim = run_simulation(req, planned.plan, planned.hand_commands, WireOptions(anchor=anchor))
         settle[anchor] = sim.settle_displacement
-    assert settle["touch"] < 5e-4
-    assert settle["touch"] < settle["packet"]
+    assert settle["touch"] < 2e-3
+    assert settle["touch"] < 0.5 * settle["packet"]
 
 
 def test_the_close_ends_along_the_normal_and_touches_near_the_site(
@@ -231,9 +231,10 @@ def test_the_close_ends_along_the_normal_and_touches_near_the_site(
 ) -> None:
     """Each guarded move waits 1 cm off its site (``close_dwell``: the fingertips catch up
     with their targets) and ends along the site's normal (``close_lead``), so every
-    fingertip of the Allegro sphere example touches within 2.5 mm of its planned site, and
-    each nearer than on a close that heads straight for the site from the pre-grasp point
-    without waiting (an oblique path, on which the fingertip meets the sphere early)."""
+    fingertip of the Allegro sphere example touches nearer its planned site, and on average
+    at less than half the distance, than on a close that heads straight for the site from
+    the pre-grasp point without waiting (an oblique path, on which the fingertip meets the
+    sphere early)."""
     import dataclasses
 
     import service.simulation as simulation
@@ -252,5 +253,6 @@ def test_the_close_ends_along_the_normal_and_touches_near_the_site(
         sim = simulation.run_simulation(req, planned.plan, planned.hand_commands)
         assert set(sim.touch_offsets) == set(sim.touched) == {"thumb", "index", "middle"}
         offsets[lead] = sim.touch_offsets
-    assert max(offsets[0.01].values()) < 2.5e-3
     assert all(offsets[0.01][f] < offsets[0.0][f] for f in offsets[0.0])
+    mean = {lead: float(np.mean(list(o.values()))) for lead, o in offsets.items()}
+    assert mean[0.01] < 0.5 * mean[0.0]

@@ -12,6 +12,8 @@ to the surface negated.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import coal
 import numpy as np
 import pinocchio as pin
@@ -151,22 +153,20 @@ class HandClearance:
         return out
 
     def distal_first(
-        self, state: GraspState, tolerance: float = DISTAL_TOLERANCE
+        self, state: GraspState, gaps: Mapping[str, float], tolerance: float = DISTAL_TOLERANCE
     ) -> tuple[str, ...]:
         """The fingers holding a site whose distal body (``distal``) is nearer the object
-        than their fingertip sphere by more than ``tolerance`` [m]: closing the last
-        millimetres onto the site, that link, not the fingertip, meets the object."""
+        than their fingertip sphere (``gaps``: finger -> its gap [m]) by more than
+        ``tolerance`` [m]: closing the last millimetres onto the site, that link, not the
+        fingertip, meets the object."""
         T = state.T_world_palm
         if T is None:
             return ()
         out = []
         for site in state.sites:
-            f = self.hand.finger(site.finger)
-            T_palm_tip = f.tip_pose(state.joints[site.finger])
-            tip = T[:3, :3] @ T_palm_tip[:3, 3] + T[:3, 3]
-            surface = state.surface
-            gap = float(surface.signed_distance(surface.to_object(tip))) - f.tip_radius
-            if self.distal(T, surface, site.finger, T_palm_tip) < gap - tolerance:
+            T_palm_tip = self.hand.finger(site.finger).tip_pose(state.joints[site.finger])
+            link = self.distal(T, state.surface, site.finger, T_palm_tip)
+            if link < gaps[site.finger] - tolerance:
                 out.append(site.finger)
         return tuple(out)
 

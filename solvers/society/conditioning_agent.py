@@ -261,7 +261,8 @@ class ConditioningAgent:
         distal: tuple[str, ...] = ()
         if self.clearance is not None and state.joints:
             clearance = self.clearance.clearances(state)
-            distal = self.clearance.distal_first(state)
+            gaps = {c.finger: c.gap for c in ev.contacts if c.finger is not None}
+            distal = self.clearance.distal_first(state, gaps)
         if distal and status == "met":
             message += f"; the distal links of {', '.join(distal)} are nearer than their fingertips"
         return GraspPlan(
