@@ -44,3 +44,17 @@ def numerical_jacobian(
         e.flat[j] = eps
         cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * eps))
     return np.stack(cols, axis=-1)
+
+
+def record_plans(agent, monkeypatch) -> list:
+    """Every plan the Conditioning agent ``agent`` makes from a start, in order (its
+    ``_plan_from`` wrapped for the test's duration)."""
+    own: list = []
+    plan_from = agent._plan_from
+
+    def recorded(state, t0):
+        own.append(plan_from(state, t0))
+        return own[-1]
+
+    monkeypatch.setattr(agent, "_plan_from", recorded)
+    return own

@@ -19,6 +19,7 @@ from service.mappers.commands import hand_command_out, hand_commands_of, stored_
 from service.mappers.plan import plan_out
 from solvers.society import conditioning_agent, starts
 from solvers.society.commands import DEFAULT_MOUNT
+from tests.helpers import record_plans
 
 
 def request(name: str) -> PlanRequest:
@@ -168,14 +169,7 @@ def test_the_kept_plan_reports_every_start_s_solves_and_time(workspace_cache, mo
     )
     problem = planning.plan_problem(req, *workspace_cache)
     agent = conditioning_agent.ConditioningAgent(problem)
-    own: list[conditioning_agent.GraspPlan] = []
-    plan_from = agent._plan_from
-
-    def recorded(state, t0):
-        own.append(plan_from(state, t0))
-        return own[-1]
-
-    monkeypatch.setattr(agent, "_plan_from", recorded)
+    own = record_plans(agent, monkeypatch)
     monkeypatch.setattr(conditioning_agent, "_quality", lambda p: -p.total_time_s)
     monkeypatch.setattr(starts, "PUSH_STARTS_KEPT", 0)  # the first round only
     plan = agent.run()

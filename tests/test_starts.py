@@ -9,9 +9,10 @@ import pytest
 
 from schemas.plan import PlanRequest
 from service.planning import plan_problem
-from solvers.society import conditioning_agent, starts
+from solvers.society import starts
 from solvers.society.conditioning_agent import ConditioningAgent
 from solvers.society.initial_state import auto_hand_pose, rolled_pose
+from tests.helpers import record_plans
 
 # The grasp suite's utah_mit-3f-box-0 (benchmarks/grasps.py, seed 0): a rounded box of about
 # 8 cm and 0.5 kg at mu 0.5, held by three fingers with 10 N each. From the automatic pose the
@@ -65,15 +66,8 @@ def test_the_second_round_finds_a_grip_that_holds_through_the_push(
     first = ConditioningAgent(_problem(workspace_cache)).run()
     assert first.evaluation.pushes and not first.evaluation.pushes_held
     monkeypatch.undo()
-    own: list[conditioning_agent.GraspPlan] = []
     agent = ConditioningAgent(_problem(workspace_cache))
-    plan_from = agent._plan_from
-
-    def recorded(state, t0):
-        own.append(plan_from(state, t0))
-        return own[-1]
-
-    monkeypatch.setattr(agent, "_plan_from", recorded)
+    own = record_plans(agent, monkeypatch)
     plan = agent.run()
     assert len(own) > starts.STARTS_KEPT  # the second round ran
     assert plan.status == "met" and plan.evaluation.pushes_held
@@ -111,14 +105,7 @@ def test_a_plan_held_by_a_distal_link_is_not_kept(workspace_cache, monkeypatch) 
     from solvers.society.evaluation import HandPlacement
 
     agent = ConditioningAgent(plan_problem(PlanRequest.model_validate(ELLIPSOID), *workspace_cache))
-    own: list[conditioning_agent.GraspPlan] = []
-    plan_from = agent._plan_from
-
-    def recorded(state, t0):
-        own.append(plan_from(state, t0))
-        return own[-1]
-
-    monkeypatch.setattr(agent, "_plan_from", recorded)
+    own = record_plans(agent, monkeypatch)
     plan = agent.run()
     flagged = [p for p in own if p.distal_first]
     assert flagged, "no plan had a distal link first: nothing was checked"
