@@ -207,3 +207,50 @@ def test_bad_meshes_are_refused() -> None:
     with pytest.raises(ShapeError, match="3 finite numbers"):
         trimesh_box = trimesh.creation.box([0.1, 0.1, 0.1])
         MeshSurface(trimesh_box.vertices, trimesh_box.faces).project([0, np.inf, 0])
+
+
+def _paths(radius: float, seed: int) -> list[np.ndarray]:
+    """Straight and bent paths of 41 points (a closing sweep's length) about a body of
+    ``radius``: from far off towards it and through it, from inside it out, grazing past it,
+    with fine and coarse steps."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(40):
+        a = rng.normal(size=3)
+        a *= rng.uniform(1.2, 4.0) * radius / np.linalg.norm(a)
+        b = rng.normal(size=3) * rng.uniform(0.0, 1.5) * radius
+        bend = rng.normal(size=3) * rng.uniform(0.0, 0.5) * radius
+        t = np.linspace(0.0, 1.0, 41)[:, None]
+        path = (1 - t) * a + t * b + 4 * t * (1 - t) * bend
+        out += [path, path[::-1]]  # the reverse: from inside (or nearer) out
+    return out
+
+
+@pytest.mark.parametrize("which", ["sphere_mesh", "bumpy_mesh", "two_boxes"])
+def test_first_within_equals_the_point_by_point_distances(
+    which: str, request: pytest.FixtureRequest
+) -> None:
+    """The mesh's ``first_within`` (points skipped and signs carried where its distances
+    prove them) finds the same first point within reach, at the same signed distance, as
+    ``signed_distance`` evaluated at every point of the path; for a convex, a non-convex
+    and a two-body mesh (whose signs need the winding number)."""
+    if which == "two_boxes":
+        a, b = trimesh.creation.box([0.06, 0.06, 0.06]), trimesh.creation.box([0.06] * 3)
+        b.apply_translation([0.04, 0.0, 0.0])
+        m = trimesh.util.concatenate([a, b])
+        surface = MeshSurface(m.vertices, m.faces)
+    else:
+        surface = request.getfixturevalue(which)
+    hits = 0
+    for reach in (0.0, 0.006, 0.012):
+        for path in _paths(surface.bounding_radius, 11):
+            d = np.array([surface.signed_distance(x) for x in path])
+            within = np.flatnonzero(d <= reach)
+            got = surface.first_within(path, reach)
+            if not len(within):
+                assert got is None
+                continue
+            hits += 1
+            assert got is not None and got[0] == within[0]
+            assert got[1] == pytest.approx(d[within[0]], abs=1e-12)
+    assert hits > 60  # of 240: many paths reach the body

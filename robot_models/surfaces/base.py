@@ -172,6 +172,15 @@ class Surface(ABC):
         X = np.atleast_2d(np.asarray(X, dtype=float))
         return np.array([self.signed_distance(x) for x in X])
 
+    def first_within(self, path: ArrayLike, reach: float) -> tuple[int, float] | None:
+        """The first of the object-frame points ``path`` (N, 3), in order, whose signed
+        distance is at most ``reach`` [m], and that distance; None when none is. A shape
+        whose distances are cheap in bulk takes them all at once (this default); a mesh
+        skips the points its distances prove farther (``MeshSurface.first_within``)."""
+        d = self.signed_distances(path)
+        hits = np.flatnonzero(d <= reach)
+        return None if not len(hits) else (int(hits[0]), float(d[hits[0]]))
+
     def to_object(self, x_world: ArrayLike) -> Array:
         return transform_point(self._pose_inv, x_world)
 

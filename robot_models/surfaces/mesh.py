@@ -184,6 +184,35 @@ class MeshSurface(Surface):
         p, face, d = self.closest_face(x)
         return d if self.outside_near(x, p, face) else -d
 
+    def first_within(self, path: ArrayLike, reach: float) -> tuple[int, float] | None:
+        """``Surface.first_within`` for a path of points, point by point but exact with
+        fewer queries, since the unsigned distance u(x) to the surface is 1-Lipschitz and
+        the open ball of radius u(x) about x holds no surface point:
+
+        - the points after x nearer x than u(x) - reach lie outside with it, farther than
+          ``reach`` from the surface: skipped;
+        - a point whose ball overlaps the last evaluated point's ball lies on its side
+          (the union of the balls is connected and misses the surface): its sign is known
+          without the winding number, which is computed only where balls do not overlap
+          (and at the first point)."""
+        X = np.asarray(path, dtype=float).reshape(-1, 3)
+        last: tuple[Array, float, bool] | None = None  # an evaluated point, u, outside
+        i = 0
+        while i < len(X):
+            x = X[i]
+            p, face, u = self.closest_face(x)
+            if last is not None and float(np.linalg.norm(x - last[0])) < last[1] + u:
+                outside = last[2]
+            else:
+                outside = self.outside_near(x, p, face)
+            s = u if outside else -u
+            if s <= reach:
+                return i, s
+            ahead = np.linalg.norm(X[i + 1 :] - x, axis=1) >= u - reach
+            i += 1 + (int(np.argmax(ahead)) if ahead.any() else len(ahead))
+            last = (x, u, outside)
+        return None
+
     def smooth_normal(self, p: Array, face: int) -> tuple[Array, Array]:
         """The Phong normal n at the face point p and dn/dp (3, 3) within the face."""
         b12 = self._E_pinv[face] @ (p - self.vertices[self.faces[face, 0]])

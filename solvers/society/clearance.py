@@ -42,6 +42,9 @@ def object_shape(surface: Surface) -> coal.CollisionGeometry:
     raise SubproblemError(f"no collision shape for a {surface.kind}")
 
 
+# a surface, its coal shape and pose, its bounding sphere's world centre and radius [m]
+_ObjectModel = tuple[Surface, coal.CollisionGeometry, coal.Transform3s, Array, float]
+
 DISTAL_TOLERANCE = 0.0005  # [m] how much nearer than the fingertip a distal link may be
 
 
@@ -71,9 +74,9 @@ class HandClearance:
         # has none: its fingertip is not told from its link).
         pin.updateGeometryPlacements(hand.model, self.data, self.geom, self.gdata, hand.q_nominal)
         self._distal: dict[str, list[tuple[int, Array]]] = {}
+        objects = list(self.geom.geometryObjects)
         for name, tip in self._tip_joint.items():
-            on_tip = [k for k, o in enumerate(self.geom.geometryObjects) if o.parentJoint == tip]
-            objects = self.geom.geometryObjects
+            on_tip = [k for k, o in enumerate(objects) if o.parentJoint == tip]
             if not any(isinstance(objects[k].geometry, coal.Sphere) for k in on_tip):
                 continue
             T_root_tip = np.asarray(self.data.oMf[hand.finger(name).chain.tip_frame_id].homogeneous)
@@ -84,32 +87,91 @@ class HandClearance:
             ]
         self._req = coal.DistanceRequest()
         self._res = coal.DistanceResult()
+        # Copies made once: the geometry objects (pinocchio's list is rebuilt on each access),
+        # each geometry's bounding sphere in its own frame, each group's geometries and each
+        # finger's joint indices.
+        self._geometries = [o.geometry for o in objects]
+        self._parents = [o.parentJoint for o in objects]
+        bounds = [_bounding_sphere(g) for g in self._geometries]
+        self._centres = np.array([c for c, _ in bounds]).reshape(-1, 3)
+        self._radii = np.array([r for _, r in bounds])
+        self._members: dict[str, list[int]] = {}
+        for k, g in enumerate(self.groups):
+            self._members.setdefault(g, []).append(k)
+        self._q_index = {name: f.chain.q_indices for name, f in hand.fingers.items()}
+        self._object: _ObjectModel | None = None  # the last surface's (``_object_model``)
 
     def clearances(self, state: GraspState, only: str | None = None) -> dict[str, float]:
         """Per group, the least distance [m] from its geometry to the object (< 0: inside);
         ``only``: that group's alone (a finger's depends on nothing but the hand pose and its
         own joints)."""
+        groups = [only] if only is not None else list(self._members)
+        out = {}
+        for g, d in zip(groups, self._least(state, groups, -np.inf, per_group=True), strict=True):
+            if np.isfinite(d):
+                out[g] = d
+        return out
+
+    def group_minimum(self, state: GraspState, group: str, floor: float = -np.inf) -> float:
+        """``group``'s least distance [m] to the object (inf: none of its geometry counts), or,
+        as soon as one of its geometries is found at or below ``floor``, that distance: enough
+        to tell whether the least distance exceeds ``floor``."""
+        return self._least(state, [group], floor, per_group=True)[0]
+
+    def minimum(self, state: GraspState) -> float:
+        """The least distance [m] of the hand's geometry to the object (inf: none counts)."""
+        return self._least(state, list(self._members), -np.inf, per_group=False)[0]
+
+    def _least(
+        self, state: GraspState, groups: list[str], floor: float, per_group: bool
+    ) -> list[float]:
+        """The least distance per group (``per_group``) or over all of ``groups`` (a list of
+        one). Exact: a geometry is skipped only when its bounding sphere is farther from the
+        object's than the least distance found so far (its distance cannot be lower); a
+        group stops at the first distance at or below ``floor``."""
         if state.T_world_palm is None:
             raise SubproblemError("clearance needs the hand pose")
         hand = self.hand
         q = hand.q_nominal.copy()
         for finger, qf in state.joints.items():
-            q[hand.finger(finger).chain.q_indices] = qf
+            q[self._q_index[finger]] = qf
         pin.updateGeometryPlacements(hand.model, self.data, self.geom, self.gdata, q)
         T_world_root = state.T_world_palm @ self._T_palm_root
-        shape = object_shape(state.surface)
-        P = state.surface.pose
-        T_obj = coal.Transform3s(P[:3, :3], P[:3, 3])
+        surface, shape, T_obj, centre, radius = self._object_model(state.surface)
         touching = {self._tip_joint[s.finger] for s in state.sites}
-        out: dict[str, float] = {}
-        for k, obj in enumerate(self.geom.geometryObjects):
-            if obj.parentJoint in touching or (only is not None and self.groups[k] != only):
+        placements = self.gdata.oMg
+        lists = [self._members.get(g, []) for g in groups]
+        if not per_group:
+            lists = [[k for members in lists for k in members]]
+        out = []
+        for members in lists:
+            ks = [k for k in members if self._parents[k] not in touching]
+            if not ks:
+                out.append(np.inf)
                 continue
-            M = T_world_root @ np.asarray(self.gdata.oMg[k].homogeneous)
-            d = self._distance(k, M, state.surface, shape, T_obj)
-            g = self.groups[k]
-            out[g] = min(out.get(g, np.inf), d)
+            M = T_world_root @ np.array([placements[k].homogeneous for k in ks])
+            c, r = self._centres[ks], self._radii[ks]
+            gaps = M[:, :3, :3] @ c[:, :, None]
+            gaps = gaps[:, :, 0] + M[:, :3, 3] - centre
+            bounds = np.sqrt(np.einsum("ij,ij->i", gaps, gaps)) - r - radius
+            least = np.inf
+            for i in np.argsort(bounds, kind="stable"):
+                if bounds[i] >= least or least <= floor:
+                    break
+                least = min(least, self._distance(ks[i], M[i], surface, shape, T_obj))
+            out.append(least)
         return out
+
+    def _object_model(self, surface: Surface) -> _ObjectModel:
+        """The object's coal shape, its coal pose and its bounding sphere (world centre,
+        radius), made once per surface."""
+        if self._object is None or self._object[0] is not surface:
+            shape = object_shape(surface)
+            P = surface.pose
+            c, r = _bounding_sphere(shape)
+            T_obj = coal.Transform3s(P[:3, :3], P[:3, 3])
+            self._object = (surface, shape, T_obj, P[:3, :3] @ c + P[:3, 3], r)
+        return self._object
 
     def _distance(
         self,
@@ -122,7 +184,7 @@ class HandClearance:
         """Geometry k at world pose M to the object (negative inside, a mesh's sign fixed)."""
         self._res.clear()
         d = coal.distance(
-            self.geom.geometryObjects[k].geometry,
+            self._geometries[k],
             coal.Transform3s(M[:3, :3], M[:3, 3]),
             shape,
             T_obj,
@@ -143,9 +205,7 @@ class HandClearance:
         geoms = self._distal.get(finger, [])
         if not geoms:
             return np.inf
-        shape = object_shape(surface)
-        P = surface.pose
-        T_obj = coal.Transform3s(P[:3, :3], P[:3, 3])
+        _, shape, T_obj, _, _ = self._object_model(surface)
         T_world_tip = T_world_palm @ T_palm_tip
         out = np.inf
         for k, T_tip_geom in geoms:
@@ -170,9 +230,11 @@ class HandClearance:
                 out.append(site.finger)
         return tuple(out)
 
-    def minimum(self, state: GraspState) -> float:
-        c = self.clearances(state)
-        return min(c.values()) if c else np.inf
+
+def _bounding_sphere(geometry: coal.CollisionGeometry) -> tuple[Array, float]:
+    """A sphere holding the geometry, in its own frame: its centre and radius [m]."""
+    geometry.computeLocalAABB()
+    return np.array(geometry.aabb_center, dtype=float), float(geometry.aabb_radius)
 
 
 def _mesh_sign(surface: MeshSurface, res: coal.DistanceResult, d: float) -> float:

@@ -100,14 +100,13 @@ def closing_touches(
     touches = []
     for sense in sweeps or closing_sweeps(hand, finger):
         for Q, palm_tips, palm_R in sense:
-            # The whole sweep in one distance pass (object frame).
+            # The sweep's first fingertip touch (object frame).
             tips = (palm_tips @ R.T + p - T_object[:3, 3]) @ T_object[:3, :3]
-            gap = surface.signed_distances(tips) - f.tip_radius
-            touching = np.flatnonzero(gap <= 0.0)
-            if len(touching) and touching[0] > 0:  # a sweep that starts inside is no opening
-                k = int(touching[0])
+            hit = surface.first_within(tips, f.tip_radius)
+            if hit is not None and hit[0] > 0:  # a sweep that starts inside is no opening
+                k = hit[0]
                 if clearance is not None:
-                    d_tip = float(gap[k])
+                    d_tip = hit[1] - f.tip_radius
                     T_palm_tip = np.eye(4)
                     T_palm_tip[:3, :3], T_palm_tip[:3, 3] = palm_R[k], palm_tips[k]
                     d_link = clearance.distal(T_world_palm, surface, finger, T_palm_tip)

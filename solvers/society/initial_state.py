@@ -134,11 +134,8 @@ def park_idle(
                 candidates.append(q)
         for q in candidates:
             trial = state.with_hand(T, {**joints, name: q})
-            c = (
-                clearance.clearances(trial, only=name).get(name, np.inf)
-                if clearance is not None
-                else 0.0
-            )
+            # exact where it could win: a trial at or below the best so far loses either way
+            c = clearance.group_minimum(trial, name, best_c) if clearance is not None else 0.0
             if c > best_c:
                 best, best_c = q, c
         joints[name] = np.array(best, dtype=float)

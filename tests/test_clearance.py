@@ -1,0 +1,105 @@
+"""The hand's clearance (solvers.society.clearance) against a brute-force loop over every
+collision geometry with coal: the bounding-sphere pruning of ``clearances``, ``minimum`` and
+``group_minimum`` changes no distance."""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+import trimesh
+
+from robot_models.surfaces import Cylinder, RoundedBox, Sphere
+from robot_models.surfaces.mesh import MeshSurface
+from solvers.society.clearance import _mesh_sign, hand_clearance, object_shape
+from solvers.society.state import GraspState, Site
+
+
+def _brute_force(cl, state: GraspState) -> dict[str, float]:
+    """Per group, the least coal distance over all its geometries (no pruning; a mesh's
+    sign fixed as the clearance fixes it: a geometry wholly inside, no triangle touched)."""
+    hand = cl.hand
+    q = hand.q_nominal.copy()
+    for finger, qf in state.joints.items():
+        q[hand.finger(finger).chain.q_indices] = qf
+    pin.updateGeometryPlacements(hand.model, cl.data, cl.geom, cl.gdata, q)
+    T_root = state.T_world_palm @ cl._T_palm_root
+    P = state.surface.pose
+    shape = object_shape(state.surface)
+    touching = {hand.finger(s.finger).chain.joints[-1].joint_id for s in state.sites}
+    out: dict[str, float] = {}
+    for k, obj in enumerate(cl.geom.geometryObjects):
+        if obj.parentJoint in touching:
+            continue
+        M = T_root @ np.asarray(cl.gdata.oMg[k].homogeneous)
+        res = coal.DistanceResult()
+        d = coal.distance(
+            obj.geometry,
+            coal.Transform3s(M[:3, :3], M[:3, 3]),
+            shape,
+            coal.Transform3s(P[:3, :3], P[:3, 3]),
+            coal.DistanceRequest(),
+            res,
+        )
+        if d > 0 and isinstance(state.surface, MeshSurface):
+            d = _mesh_sign(state.surface, res, d)
+        out[cl.groups[k]] = min(out.get(cl.groups[k], np.inf), d)
+    return out
+
+
+def _states(hand, surface, seed: int) -> list[GraspState]:
+    """Hand poses about the object (palm 3-12 cm off its centre, facing it roughly), the
+    fingers at random joints within their limits, some holding a site."""
+    rng = np.random.default_rng(seed)
+    out = []
+    names = list(hand.fingers)
+    for i in range(30):
+        T = np.eye(4)
+        axis = rng.normal(size=3)
+        T[:3, :3] = pin.exp3(axis / np.linalg.norm(axis) * rng.uniform(0, np.pi))
+        T[:3, 3] = surface.pose[:3, 3] + rng.normal(size=3) * 0.04
+        joints = {
+            n: f.lower + rng.uniform(size=f.chain.dof) * (f.upper - f.lower)
+            for n, f in hand.fingers.items()
+        }
+        point = surface.project(np.array([0.0, 0.0, 1.0]))
+        sites = tuple(Site(n, point, False) for n in names[: i % 3])
+        out.append(GraspState(surface, sites, T, joints))
+    return out
+
+
+def _surfaces() -> list:
+    T = np.eye(4)
+    T[:3, 3] = [0.1, 0.0, 0.05]
+    m = trimesh.creation.icosphere(subdivisions=3, radius=0.04)
+    return [
+        Sphere(0.04, T),
+        Cylinder(0.03, 0.12, T),
+        RoundedBox([0.04, 0.03, 0.05], 0.005, T),
+        MeshSurface(m.vertices, m.faces, T),
+    ]
+
+
+@pytest.mark.parametrize("which", ["utah_mit", "allegro"])
+def test_pruned_clearances_equal_the_brute_force(which: str, request) -> None:
+    hand = request.getfixturevalue("utah" if which == "utah_mit" else "allegro")
+    cl = hand_clearance(hand)
+    near = 0
+    for surface in _surfaces():
+        for state in _states(hand, surface, 5):
+            want = _brute_force(cl, state)
+            got = cl.clearances(state)
+            assert set(got) == set(want)
+            for g, d in want.items():
+                assert got[g] == pytest.approx(d, abs=1e-12)
+            assert cl.minimum(state) == pytest.approx(min(want.values()), abs=1e-12)
+            near += min(want.values()) < 0.01
+            for g, d in want.items():
+                assert cl.group_minimum(state, g) == pytest.approx(d, abs=1e-12)
+                # with a floor: exact above it, at or below it once the least is
+                floor = d + 0.002
+                low = cl.group_minimum(state, g, floor)
+                assert low >= d - 1e-12 and low <= floor
+                assert cl.group_minimum(state, g, d - 0.002) == pytest.approx(d, abs=1e-12)
+    assert near > 20  # states that test the near field, where pruning matters least
