@@ -58,6 +58,10 @@ def test_sweeps_hold_the_first_joint_at_nominal_then_at_its_quarter_points(alleg
                 assert tips == pytest.approx(f.batch_tips(Q))  # palm-frame fingertip centres
                 for k in (0, len(Q) // 2, len(Q) - 1):
                     assert R[k] == pytest.approx(f.tip_pose(Q[k])[:3, :3])
+        # made once per hand and finger, shared read-only by every later search
+        assert closing.closing_sweeps(allegro, name) is closing.closing_sweeps(allegro, name)
+        Q, tips, R = closing.closing_sweeps(allegro, name)[0][0]
+        assert not (Q.flags.writeable or tips.flags.writeable or R.flags.writeable)
 
 
 def test_a_finger_whose_nominal_sweep_misses_touches_with_a_spread_first_joint(

@@ -24,6 +24,7 @@ best plan. Deterministic.
 from __future__ import annotations
 
 import itertools
+import weakref
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -57,11 +58,21 @@ Sweep = tuple[Array, Array, Array]  # a closing sweep's joints (k, n), fingertip
 Sweeps = tuple[tuple[Sweep, ...], tuple[Sweep, ...]]  # per sense, by first-joint value
 
 
+_SWEEPS: weakref.WeakKeyDictionary[Hand, dict[str, Sweeps]] = weakref.WeakKeyDictionary()
+
+
 def closing_sweeps(hand: Hand, finger: str) -> Sweeps:
     """The finger's closing sweeps in each sense (lower -> upper, upper -> lower), one per
     first-joint value (nominal first, then the quarter points of its range nearest nominal
     first), and their fingertip frames in the palm frame: one kinematics pass, the same for
-    every hand pose."""
+    every hand pose, made once per hand and finger (read-only arrays)."""
+    per_hand = _SWEEPS.setdefault(hand, {})
+    if finger not in per_hand:
+        per_hand[finger] = _sweeps(hand, finger)
+    return per_hand[finger]
+
+
+def _sweeps(hand: Hand, finger: str) -> Sweeps:
     f = hand.finger(finger)
     spread = np.linspace(f.lower[0], f.upper[0], SPREADS)
     firsts = [f.nominal[0], *sorted(spread, key=lambda a: abs(a - f.nominal[0]))]
@@ -74,6 +85,8 @@ def closing_sweeps(hand: Hand, finger: str) -> Sweeps:
             a[0] = b[0] = first
             Q = a + np.linspace(0.0, 1.0, SWEEP_STEPS + 1)[:, None] * (b - a)
             tips, R, _ = f.chain.batch_kinematics(Q)
+            for a in (Q, tips, R):
+                a.setflags(write=False)
             sense.append((Q, tips, R))
         out.append(tuple(sense))
     return out[0], out[1]
