@@ -171,7 +171,7 @@ def test_the_kept_plan_reports_every_start_s_solves_and_time(workspace_cache, mo
     agent = conditioning_agent.ConditioningAgent(problem)
     own = record_plans(agent, monkeypatch)
     monkeypatch.setattr(conditioning_agent, "_quality", lambda p: -p.total_time_s)
-    monkeypatch.setattr(starts, "PUSH_STARTS_KEPT", 0)  # the first round only
+    monkeypatch.setattr(starts, "PUSH_STARTS_MAX", 0)  # the first round only
     plan = agent.run()
     assert len(own) == conditioning_agent.STARTS_KEPT  # none ended the search
     assert plan.state is own[0].state  # the first plan kept

@@ -35,6 +35,24 @@ HEAVY_BOX = {
 }
 
 
+# The grasp suite's allegro-3f-sphere-2: a 9 cm sphere of 0.48 kg at mu 0.3 in three fingers.
+HEAVY_SPHERE = {
+    "hand": "allegro",
+    "object": {
+        "type": "sphere",
+        "pose": {
+            "position": [0.4996, 0.0195, 0.2873],
+            "quaternion": [0.0, 0.0, 0.8237762308513582, 0.5669150919532217],
+        },
+        "mass": 0.483,
+        "radius": 0.045,
+    },
+    "fingers": ["thumb", "middle", "ring"],
+    "task": {"stability": [1.0] * 6, "anticipated": [0.0] * 6},
+    "friction": 0.3,
+}
+
+
 def _problem(workspace_cache):
     return plan_problem(PlanRequest.model_validate(HEAVY_BOX), *workspace_cache)
 
@@ -62,7 +80,7 @@ def test_the_second_round_finds_a_grip_that_holds_through_the_push(
 ) -> None:
     """The heavy box: no plan of the first round holds through the push; the second round
     (rolled poses, ranked by the push their grip holds) finds one that does, which is kept."""
-    monkeypatch.setattr(starts, "PUSH_STARTS_KEPT", 0)
+    monkeypatch.setattr(starts, "PUSH_STARTS_MAX", 0)  # the first round only
     first = ConditioningAgent(_problem(workspace_cache)).run()
     assert first.evaluation.pushes and not first.evaluation.pushes_held
     monkeypatch.undo()
@@ -121,3 +139,24 @@ def test_a_plan_held_by_a_distal_link_is_not_kept(workspace_cache, monkeypatch) 
         assert "distal links" in p.message or p.status != "met"
     assert plan.status == "met" and not plan.distal_first
     assert plan.evaluation.pushes_held
+
+
+def test_the_second_round_goes_on_until_a_plan_holds_through_the_push(
+    workspace_cache, monkeypatch
+) -> None:
+    """The heavy sphere: no grip exists at any second-round start, so their ranking says
+    nothing, and none of the first round's plans nor of the second round's first
+    PUSH_STARTS_KEPT holds through the push. The search goes on (up to PUSH_STARTS_MAX
+    starts) and stops at the first plan that does, which is kept."""
+    from solvers.society import conditioning_agent
+
+    problem = plan_problem(PlanRequest.model_validate(HEAVY_SPHERE), *workspace_cache)
+    agent = ConditioningAgent(problem)
+    own = record_plans(agent, monkeypatch)
+    plan = agent.run()
+    held = [conditioning_agent._held(p) for p in own]
+    before = starts.STARTS_KEPT + starts.PUSH_STARTS_KEPT
+    assert before < len(own) <= starts.STARTS_KEPT + starts.PUSH_STARTS_MAX
+    assert held[-1] and not any(held[:-1])  # it stopped at the first that holds
+    assert plan.status == "met" and plan.evaluation.pushes_held
+    assert plan.evaluation.metrics.force_closure

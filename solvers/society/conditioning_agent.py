@@ -27,6 +27,7 @@ from dataclasses import replace
 import numpy as np
 
 from solvers.errors import SubproblemError
+from solvers.society import starts
 from solvers.society.clearance import hand_clearance
 from solvers.society.evaluation import HandPlacement, evaluate, object_task, within_tolerance
 from solvers.society.grasp_model import GraspModel
@@ -39,13 +40,16 @@ from solvers.society.state import GraspState
 from solvers.subproblems.task_error import TaskErrorResult
 
 
-def _done(plan: GraspPlan) -> bool:
-    """The search may stop: the deadline, or the task met with a grip that holds through
-    the pushes, held by the fingertips (no distal link nearer the object than its
-    fingertip)."""
+def _held(plan: GraspPlan) -> bool:
+    """The task met with a grip that holds through the pushes (or needs none)."""
     ev = plan.evaluation
-    held = plan.status == "met" and (ev.pushes_held or not ev.pushes)
-    return plan.status == "deadline" or (held and not plan.distal_first)
+    return plan.status == "met" and (ev.pushes_held or not ev.pushes)
+
+
+def _done(plan: GraspPlan) -> bool:
+    """The search may stop: the deadline, or a plan ``_held`` by the fingertips (no distal
+    link nearer the object than its fingertip)."""
+    return plan.status == "deadline" or (_held(plan) and not plan.distal_first)
 
 
 def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, float, bool, bool, float]:
@@ -104,8 +108,9 @@ class ConditioningAgent:
 
     def run(self) -> GraspPlan:
         """Plan from the best few starts (``starts``: the first round by task error, then,
-        when no plan holds through the pushes, a second round by the push held) until one
-        plan meets the task with a grip that holds through the pushes; keep the best plan:
+        when no plan holds through the pushes, a second round by the push held, going on
+        past its first ``PUSH_STARTS_KEPT`` while none does) until one plan meets the task
+        with a grip that holds through the pushes, by its fingertips; keep the best plan:
         task met and held first, then held through the pushes (else the most of the push),
         then force closure, then the lowest task error (the earliest on ties)."""
         t0 = time.perf_counter()
@@ -138,7 +143,10 @@ class ConditioningAgent:
         in_time = time.perf_counter() - t0 < p.deadline_s
         if in_time and not _done(plans[-1]) and plans[-1].evaluation.pushes:
             rest = ranked[STARTS_KEPT:]
-            for start in push_starts(p, model, self.clearance, self.task, rest):
+            second = push_starts(p, model, self.clearance, self.task, rest)
+            for k, start in enumerate(second):
+                if k >= starts.PUSH_STARTS_KEPT and any(map(_held, plans)):
+                    break
                 plans.append(self._plan_from(start, t0))
                 if _done(plans[-1]):
                     break

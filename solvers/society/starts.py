@@ -13,7 +13,11 @@ automatic pose puts the thumb's opposition across gravity, so friction alone car
 weight; rolled, the thumb opposes the fingers along gravity and normal forces carry it. The
 task error says nothing of gravity, so these starts are ranked by how much of the push their
 own grip holds (``grip.grip_forces``'s push fraction at the start), then by task error; the
-agent plans from the best ``PUSH_STARTS_KEPT``.
+agent plans from the best ``PUSH_STARTS_KEPT`` and, while none of its plans yet meets the
+task with a grip that holds through the push, from the next ones, up to ``PUSH_STARTS_MAX``
+(a count, not a time: the same request gives the same plan on any machine). Where no start
+has a grip at all (the heavy sphere of tests/test_starts.py), the ranking says nothing and
+the holding start may come late: allegro-3f-sphere-2's is the 12th.
 
 Measured on 8 of the grasp suite's requests whose plans failed in physics for want of
 grip (``benchmarks/holds.py``), each planned from every start: on none did a plan from the
@@ -38,7 +42,8 @@ from solvers.society.plan import PlanProblem
 from solvers.society.state import GraspState
 
 STARTS_KEPT = 3  # the first round's starts (lowest task error first)
-PUSH_STARTS_KEPT = 3  # the second round's (most of the push held first)
+PUSH_STARTS_KEPT = 3  # the second round's (most of the push held first) ...
+PUSH_STARTS_MAX = 12  # ... and, while no plan holds through the push, up to this many
 ROLLS = (np.pi / 2, -np.pi / 2)  # [rad] the second round's rolls of the automatic hand pose
 
 
@@ -95,7 +100,7 @@ def push_starts(
         late = model.deadline is not None and time.perf_counter() > model.deadline
         held.append(-1.0 if late else push_fraction(problem, model, task, state))
     order = sorted(range(len(found)), key=lambda i: -held[i])  # stable: ties by task error
-    return [found[i][1] for i in order[:PUSH_STARTS_KEPT]]
+    return [found[i][1] for i in order[:PUSH_STARTS_MAX]]
 
 
 def push_fraction(
