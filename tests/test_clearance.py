@@ -102,4 +102,11 @@ def test_pruned_clearances_equal_the_brute_force(which: str, request) -> None:
                 low = cl.group_minimum(state, g, floor)
                 assert low >= d - 1e-12 and low <= floor
                 assert cl.group_minimum(state, g, d - 0.002) == pytest.approx(d, abs=1e-12)
+            # an idle finger from its palm-frame placements, as parking tries it
+            holding = {site.finger for site in state.sites}
+            for name in hand.fingers:
+                if name not in holding and name in want:
+                    q = state.joints[name]
+                    d = cl.finger_minimum(state.T_world_palm, surface, name, q, -np.inf)
+                    assert d == pytest.approx(want[name], abs=1e-12)
     assert near > 20  # states that test the near field, where pruning matters least

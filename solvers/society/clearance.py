@@ -100,6 +100,8 @@ class HandClearance:
             self._members.setdefault(g, []).append(k)
         self._q_index = {name: f.chain.q_indices for name, f in hand.fingers.items()}
         self._object: _ObjectModel | None = None  # the last surface's (``_object_model``)
+        # per (finger, joints): its geometries and their palm-frame placements
+        self._finger_placements: dict[tuple[str, bytes], tuple[list[int], Array]] = {}
 
     def clearances(self, state: GraspState, only: str | None = None) -> dict[str, float]:
         """Per group, the least distance [m] from its geometry to the object (< 0: inside);
@@ -137,7 +139,6 @@ class HandClearance:
             q[self._q_index[finger]] = qf
         pin.updateGeometryPlacements(hand.model, self.data, self.geom, self.gdata, q)
         T_world_root = state.T_world_palm @ self._T_palm_root
-        surface, shape, T_obj, centre, radius = self._object_model(state.surface)
         touching = {self._tip_joint[s.finger] for s in state.sites}
         placements = self.gdata.oMg
         lists = [self._members.get(g, []) for g in groups]
@@ -146,21 +147,46 @@ class HandClearance:
         out = []
         for members in lists:
             ks = [k for k in members if self._parents[k] not in touching]
-            if not ks:
-                out.append(np.inf)
-                continue
-            M = T_world_root @ np.array([placements[k].homogeneous for k in ks])
-            c, r = self._centres[ks], self._radii[ks]
-            gaps = M[:, :3, :3] @ c[:, :, None]
-            gaps = gaps[:, :, 0] + M[:, :3, 3] - centre
-            bounds = np.sqrt(np.einsum("ij,ij->i", gaps, gaps)) - r - radius
-            least = np.inf
-            for i in np.argsort(bounds, kind="stable"):
-                if bounds[i] >= least or least <= floor:
-                    break
-                least = min(least, self._distance(ks[i], M[i], surface, shape, T_obj))
-            out.append(least)
+            M = T_world_root @ np.array([placements[k].homogeneous for k in ks]).reshape(-1, 4, 4)
+            out.append(self._least_of(ks, M, state.surface, floor))
         return out
+
+    def finger_minimum(
+        self, T_world_palm: Array, surface: Surface, finger: str, q: Array, floor: float
+    ) -> float:
+        """``group_minimum`` of ``finger`` at joints ``q`` (holding no site) with the palm at
+        ``T_world_palm``: its geometry's palm-frame placements at ``q`` found once, so that
+        trying the same joints at many hand poses (``park_idle``) needs no kinematics."""
+        key = (finger, np.asarray(q, float).tobytes())
+        found = self._finger_placements.get(key)
+        if found is None:
+            hand = self.hand
+            qq = hand.q_nominal.copy()
+            qq[self._q_index[finger]] = q
+            pin.updateGeometryPlacements(hand.model, self.data, self.geom, self.gdata, qq)
+            ks = self._members.get(finger, [])
+            placed = [self._T_palm_root @ np.asarray(self.gdata.oMg[k].homogeneous) for k in ks]
+            found = self._finger_placements[key] = (ks, np.array(placed).reshape(-1, 4, 4))
+        members, H = found
+        return self._least_of(members, T_world_palm @ H, surface, floor)
+
+    def _least_of(self, ks: list[int], M: Array, surface: Surface, floor: float) -> float:
+        """The least distance of geometries ``ks`` at world poses ``M`` (k, 4, 4), nearest
+        bounding sphere first, skipping those whose sphere is farther than the least found
+        (and stopping at the first at or below ``floor``); inf for none."""
+        if not ks:
+            return np.inf
+        _, shape, T_obj, centre, radius = self._object_model(surface)
+        c, r = self._centres[ks], self._radii[ks]
+        gaps = M[:, :3, :3] @ c[:, :, None]
+        gaps = gaps[:, :, 0] + M[:, :3, 3] - centre
+        bounds = np.sqrt(np.einsum("ij,ij->i", gaps, gaps)) - r - radius
+        least = np.inf
+        for i in np.argsort(bounds, kind="stable"):
+            if bounds[i] >= least or least <= floor:
+                break
+            least = min(least, self._distance(ks[i], M[i], surface, shape, T_obj))
+        return least
 
     def _object_model(self, surface: Surface) -> _ObjectModel:
         """The object's coal shape, its coal pose and its bounding sphere (world centre,

@@ -133,9 +133,12 @@ def park_idle(
                 q[0] = a
                 candidates.append(q)
         for q in candidates:
-            trial = state.with_hand(T, {**joints, name: q})
             # exact where it could win: a trial at or below the best so far loses either way
-            c = clearance.group_minimum(trial, name, best_c) if clearance is not None else 0.0
+            c = (
+                clearance.finger_minimum(T, state.surface, name, q, best_c)
+                if clearance is not None
+                else 0.0
+            )
             if c > best_c:
                 best, best_c = q, c
         joints[name] = np.array(best, dtype=float)
