@@ -43,6 +43,7 @@ class WorkspaceModel:
     samples: int = 0
     _lut: dict[tuple[int, int, int], int] = field(default_factory=dict, repr=False, compare=False)
     _tree: cKDTree | None = field(default=None, repr=False, compare=False)
+    _centres: Array | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self._lut:
@@ -50,8 +51,13 @@ class WorkspaceModel:
 
     @property
     def centres(self) -> Array:
-        """(K, 3) palm-frame centres of the reachable bins [m]."""
-        return np.asarray((self.bins + 0.5) * self.resolution, dtype=np.float64)
+        """(K, 3) palm-frame centres of the reachable bins [m] (read-only, made once)."""
+        c = self._centres
+        if c is None:
+            c = np.asarray((self.bins + 0.5) * self.resolution, dtype=np.float64)
+            c.setflags(write=False)
+            object.__setattr__(self, "_centres", c)
+        return c
 
     def bin_of(self, point: ArrayLike) -> tuple[int, int, int]:
         """Integer coordinates of the bin holding a palm-frame point [m]."""
