@@ -1,6 +1,6 @@
 """The hand's clearance (solvers.society.clearance) against a brute-force loop over every
 collision geometry with coal: the bounding-sphere pruning of ``clearances``, ``minimum`` and
-``group_minimum`` changes no distance."""
+``finger_minimum`` changes no distance."""
 
 from __future__ import annotations
 
@@ -95,18 +95,17 @@ def test_pruned_clearances_equal_the_brute_force(which: str, request) -> None:
                 assert got[g] == pytest.approx(d, abs=1e-12)
             assert cl.minimum(state) == pytest.approx(min(want.values()), abs=1e-12)
             near += min(want.values()) < 0.01
-            for g, d in want.items():
-                assert cl.group_minimum(state, g) == pytest.approx(d, abs=1e-12)
-                # with a floor: exact above it, at or below it once the least is
-                floor = d + 0.002
-                low = cl.group_minimum(state, g, floor)
-                assert low >= d - 1e-12 and low <= floor
-                assert cl.group_minimum(state, g, d - 0.002) == pytest.approx(d, abs=1e-12)
             # an idle finger from its palm-frame placements, as parking tries it
             holding = {site.finger for site in state.sites}
             for name in hand.fingers:
-                if name not in holding and name in want:
-                    q = state.joints[name]
-                    d = cl.finger_minimum(state.T_world_palm, surface, name, q, -np.inf)
-                    assert d == pytest.approx(want[name], abs=1e-12)
+                if name in holding or name not in want:
+                    continue
+                T, q, d = state.T_world_palm, state.joints[name], want[name]
+                assert cl.finger_minimum(T, surface, name, q) == pytest.approx(d, abs=1e-12)
+                # with a floor: exact above it, at or below it once the least is
+                low = cl.finger_minimum(T, surface, name, q, d + 0.002)
+                assert d - 1e-12 <= low <= d + 0.002
+                assert cl.finger_minimum(T, surface, name, q, d - 0.002) == pytest.approx(
+                    d, abs=1e-12
+                )
     assert near > 20  # states that test the near field, where pruning matters least

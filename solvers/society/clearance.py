@@ -45,6 +45,7 @@ def object_shape(surface: Surface) -> coal.CollisionGeometry:
 # a surface, its coal shape and pose, its bounding sphere's world centre and radius [m]
 _ObjectModel = tuple[Surface, coal.CollisionGeometry, coal.Transform3s, Array, float]
 
+PLACEMENTS_KEPT = 1024  # (finger, joints) placements kept for ``finger_minimum``
 DISTAL_TOLERANCE = 0.0005  # [m] how much nearer than the fingertip a distal link may be
 
 
@@ -103,34 +104,20 @@ class HandClearance:
         # per (finger, joints): its geometries and their palm-frame placements
         self._finger_placements: dict[tuple[str, bytes], tuple[list[int], Array]] = {}
 
-    def clearances(self, state: GraspState, only: str | None = None) -> dict[str, float]:
-        """Per group, the least distance [m] from its geometry to the object (< 0: inside);
-        ``only``: that group's alone (a finger's depends on nothing but the hand pose and its
-        own joints)."""
-        groups = [only] if only is not None else list(self._members)
-        out = {}
-        for g, d in zip(groups, self._least(state, groups, -np.inf, per_group=True), strict=True):
-            if np.isfinite(d):
-                out[g] = d
-        return out
-
-    def group_minimum(self, state: GraspState, group: str, floor: float = -np.inf) -> float:
-        """``group``'s least distance [m] to the object (inf: none of its geometry counts), or,
-        as soon as one of its geometries is found at or below ``floor``, that distance: enough
-        to tell whether the least distance exceeds ``floor``."""
-        return self._least(state, [group], floor, per_group=True)[0]
+    def clearances(self, state: GraspState) -> dict[str, float]:
+        """Per group, the least distance [m] from its geometry to the object (< 0: inside)."""
+        groups = list(self._members)
+        least = self._least(state, groups, per_group=True)
+        return {g: d for g, d in zip(groups, least, strict=True) if np.isfinite(d)}
 
     def minimum(self, state: GraspState) -> float:
         """The least distance [m] of the hand's geometry to the object (inf: none counts)."""
-        return self._least(state, list(self._members), -np.inf, per_group=False)[0]
+        return self._least(state, list(self._members), per_group=False)[0]
 
-    def _least(
-        self, state: GraspState, groups: list[str], floor: float, per_group: bool
-    ) -> list[float]:
+    def _least(self, state: GraspState, groups: list[str], per_group: bool) -> list[float]:
         """The least distance per group (``per_group``) or over all of ``groups`` (a list of
         one). Exact: a geometry is skipped only when its bounding sphere is farther from the
-        object's than the least distance found so far (its distance cannot be lower); a
-        group stops at the first distance at or below ``floor``."""
+        object's than the least distance found so far (its distance cannot be lower)."""
         if state.T_world_palm is None:
             raise SubproblemError("clearance needs the hand pose")
         hand = self.hand
@@ -148,18 +135,22 @@ class HandClearance:
         for members in lists:
             ks = [k for k in members if self._parents[k] not in touching]
             M = T_world_root @ np.array([placements[k].homogeneous for k in ks]).reshape(-1, 4, 4)
-            out.append(self._least_of(ks, M, state.surface, floor))
+            out.append(self._least_of(ks, M, state.surface, -np.inf))
         return out
 
     def finger_minimum(
-        self, T_world_palm: Array, surface: Surface, finger: str, q: Array, floor: float
+        self, T_world_palm: Array, surface: Surface, finger: str, q: Array, floor: float = -np.inf
     ) -> float:
-        """``group_minimum`` of ``finger`` at joints ``q`` (holding no site) with the palm at
-        ``T_world_palm``: its geometry's palm-frame placements at ``q`` found once, so that
-        trying the same joints at many hand poses (``park_idle``) needs no kinematics."""
+        """The least distance [m] of ``finger``'s geometry (holding no site) at joints ``q``
+        with the palm at ``T_world_palm``, or, as soon as one of its geometries is found at
+        or below ``floor``, that distance: enough to tell whether the least exceeds
+        ``floor``. The placements at ``q`` are found once per joint set (``park_idle`` tries
+        the same few at every hand pose), so the call needs no kinematics."""
         key = (finger, np.asarray(q, float).tobytes())
         found = self._finger_placements.get(key)
         if found is None:
+            if len(self._finger_placements) >= PLACEMENTS_KEPT:
+                self._finger_placements.clear()
             hand = self.hand
             qq = hand.q_nominal.copy()
             qq[self._q_index[finger]] = q
