@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
 
 from robot_models.arrays import Array
 from robot_models.errors import ShapeError
@@ -60,6 +59,8 @@ class Ellipsoid(Surface):
 
         s_lo = abs(ay[m]) / 2.0
         s_hi = a2[m] + float(self.semi_axes.max() * np.linalg.norm(y)) + tiny
+        from scipy.optimize import brentq  # here: scipy.optimize costs ~0.15 s at start-up
+
         s = brentq(G, s_lo, s_hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
         p = a2 * y / (shift + s)
         p = p / np.sqrt(np.sum(p**2 * self._D))  # onto the surface to rounding error
