@@ -182,13 +182,14 @@ class HandClearance:
     def _object_model(self, surface: Surface) -> _ObjectModel:
         """The object's coal shape, its coal pose and its bounding sphere (world centre,
         radius), made once per surface."""
-        if self._object is None or self._object[0] is not surface:
+        found = self._object
+        if found is None or found[0] is not surface:
             shape = object_shape(surface)
             P = surface.pose
             c, r = _bounding_sphere(shape)
             T_obj = coal.Transform3s(P[:3, :3], P[:3, 3])
-            self._object = (surface, shape, T_obj, P[:3, :3] @ c + P[:3, 3], r)
-        return self._object
+            found = self._object = (surface, shape, T_obj, P[:3, :3] @ c + P[:3, 3], r)
+        return found
 
     def _distance(
         self,
