@@ -78,6 +78,10 @@ def test_field_gradient_matches_finite_differences(index_model: WorkspaceModel) 
         e[k] = eps
         num = (index_model.field(pts + e) - index_model.field(pts - e)) / (2 * eps)
         np.testing.assert_allclose(g[:, k], num, rtol=1e-5, atol=1e-9 * np.abs(g).max())
+    # both from one kernel: the same numbers as the two calls, bit for bit
+    value, grad = index_model.field_and_gradient(pts)
+    np.testing.assert_array_equal(value, index_model.field(pts))
+    np.testing.assert_array_equal(grad, g)
 
 
 def test_field_is_the_smoothed_index(index_model: WorkspaceModel) -> None:

@@ -84,14 +84,21 @@ class WorkspaceModel:
 
     def field(self, points: ArrayLike) -> Array:
         """Smoothed index at palm-frame points (N, 3) [m] -> (N,)."""
-        P = np.atleast_2d(np.asarray(points, float))
-        _, k, c = self._kernel(P)
+        _, k, c = self._kernel(np.atleast_2d(np.asarray(points, float)))
         return np.asarray(c * (k @ self.index))
 
     def gradient(self, points: ArrayLike) -> Array:
         """Analytic gradient (N, 3) of ``field`` [index / m]."""
-        P = np.atleast_2d(np.asarray(points, float))
-        d, k, c = self._kernel(P)
+        d, k, c = self._kernel(np.atleast_2d(np.asarray(points, float)))
+        return self._gradient(d, k, c)
+
+    def field_and_gradient(self, points: ArrayLike) -> tuple[Array, Array]:
+        """``field`` and ``gradient`` at the same points from one kernel evaluation (the
+        same numbers as the two calls)."""
+        d, k, c = self._kernel(np.atleast_2d(np.asarray(points, float)))
+        return np.asarray(c * (k @ self.index)), self._gradient(d, k, c)
+
+    def _gradient(self, d: Array, k: Array, c: float) -> Array:
         s2 = (self.smoothing * self.resolution) ** 2
         return np.asarray(-c * np.einsum("nk,nkj->nj", k * self.index, d) / s2)
 

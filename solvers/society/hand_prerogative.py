@@ -80,8 +80,9 @@ class HandPrerogative:
             tip = hand.finger(site.finger).fingertip(state.joints[site.finger])
             ws = self.sites.workspaces[site.finger]
             pts.append(tip)
-            vals.append(float(ws.field(tip)[0]))
-            grads.append(ws.gradient(tip)[0])
+            value, grad = ws.field_and_gradient(tip)
+            vals.append(float(value[0]))
+            grads.append(grad[0])
         return np.array(pts), np.array(vals), np.array(grads)
 
     def conditioning_score(self, state: GraspState) -> float:

@@ -202,8 +202,8 @@ class HandSites(Holding):
         grad, fval, floor = None, 0.0, 0.0
         if ws is not None:
             tip = f.fingertip(q)
-            grad = ws.gradient(tip)[0]
-            fval = float(ws.field(tip)[0])
+            value, gradient = ws.field_and_gradient(tip)
+            grad, fval = gradient[0], float(value[0])
             floor = field_floor * float(ws.index.max())
         return FingerReach(f.jacobian(q), q, f.lower, f.upper, M, grad, fval, min(floor, fval))
 
