@@ -14,12 +14,20 @@ from solvers.society.conditioning_agent import ConditioningAgent
 from solvers.society.initial_state import auto_hand_pose, rolled_pose
 from tests.helpers import record_plans
 
+
+def _request(obj: dict, fingers: list[str], friction: float, hand: str | None = None) -> dict:
+    """A plan request of the grasp suite's form: the stability task [1]*6."""
+    task = {"stability": [1.0] * 6, "anticipated": [0.0] * 6}
+    req = {"object": obj, "fingers": fingers, "task": task, "friction": friction}
+    return req if hand is None else {"hand": hand, **req}
+
+
 # The grasp suite's utah_mit-3f-box-0 (benchmarks/grasps.py, seed 0): a rounded box of about
 # 8 cm and 0.5 kg at mu 0.5, held by three fingers with 10 N each. From the automatic pose the
 # thumb opposes the fingers across gravity: friction alone must carry m (g + a) = 9.9 N
 # through the -z push, more than the fingers can press for at mu / 1.5.
-HEAVY_BOX = {
-    "object": {
+HEAVY_BOX = _request(
+    {
         "type": "box",
         "pose": {
             "position": [0.5, -0.003, 0.3048],
@@ -29,16 +37,14 @@ HEAVY_BOX = {
         "half_extents": [0.0438, 0.0326, 0.0394],
         "edge_radius": 0.007,
     },
-    "fingers": ["thumb", "index", "ring"],
-    "task": {"stability": [1.0] * 6, "anticipated": [0.0] * 6},
-    "friction": 0.5,
-}
+    ["thumb", "index", "ring"],
+    0.5,
+)
 
 
 # The grasp suite's allegro-3f-sphere-2: a 9 cm sphere of 0.48 kg at mu 0.3 in three fingers.
-HEAVY_SPHERE = {
-    "hand": "allegro",
-    "object": {
+HEAVY_SPHERE = _request(
+    {
         "type": "sphere",
         "pose": {
             "position": [0.4996, 0.0195, 0.2873],
@@ -47,10 +53,10 @@ HEAVY_SPHERE = {
         "mass": 0.483,
         "radius": 0.045,
     },
-    "fingers": ["thumb", "middle", "ring"],
-    "task": {"stability": [1.0] * 6, "anticipated": [0.0] * 6},
-    "friction": 0.3,
-}
+    ["thumb", "middle", "ring"],
+    0.3,
+    hand="allegro",
+)
 
 
 def _problem(workspace_cache):
@@ -99,9 +105,8 @@ def test_the_second_round_finds_a_grip_that_holds_through_the_push(
 # The grasp suite's allegro-3f-ellipsoid-2: the Allegro's distal boxes (13.75 mm half-wide
 # beside its 12 mm fingertip spheres) end nearer the ellipsoid than the fingertips in some
 # starts' plans; in physics those boxes, not the fingertips, met the object.
-ELLIPSOID = {
-    "hand": "allegro",
-    "object": {
+ELLIPSOID = _request(
+    {
         "type": "ellipsoid",
         "pose": {
             "position": [0.489, -0.0055, 0.2967],
@@ -110,10 +115,10 @@ ELLIPSOID = {
         "mass": 0.294,
         "semi_axes": [0.0284, 0.0372, 0.025],
     },
-    "fingers": ["thumb", "index", "middle"],
-    "task": {"stability": [1.0] * 6, "anticipated": [0.0] * 6},
-    "friction": 0.3,
-}
+    ["thumb", "index", "middle"],
+    0.3,
+    hand="allegro",
+)
 
 
 def test_a_plan_held_by_a_distal_link_is_not_kept(workspace_cache, monkeypatch) -> None:
