@@ -16,9 +16,12 @@ from tests.helpers import record_plans
 
 
 def _request(obj: dict, fingers: list[str], friction: float, hand: str | None = None) -> dict:
-    """A plan request of the grasp suite's form: the stability task [1]*6."""
+    """A plan request of the grasp suite's form: the stability task [1]*6. These tests check
+    which starts the search plans, not how fast: the deadline is the schema's longest, so that
+    a slow machine (CI's) does not end the search early."""
     task = {"stability": [1.0] * 6, "anticipated": [0.0] * 6}
     req = {"object": obj, "fingers": fingers, "task": task, "friction": friction}
+    req["options"] = {"deadline_s": 600.0}
     return req if hand is None else {"hand": hand, **req}
 
 
