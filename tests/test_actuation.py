@@ -93,6 +93,81 @@ def test_zero_commanded_force_drops_the_object_under_gravity() -> None:
     assert r.settle_displacement == pytest.approx(fall, rel=0.05)
 
 
+def test_a_damped_grip_moves_by_the_static_answer_and_an_undamped_one_rings(
+    monkeypatch,
+) -> None:
+    """Three fingertips at 120 deg in the xy plane, k_t = 200 N/m each: a 1 N push along z
+    is resisted by 3 k_t, so the held object moves F / (3 k_t) = 1.67 mm, no more, when the
+    grip is damped (the hold's default ratio; the mean of +z and -z cancels what is left of
+    the settling under gravity). With no damping at all (the fingertips' slides and both
+    ratios 0) the release and the step push ring: some push moves it 1.5 times that or
+    more."""
+    import solvers.society.physics.scene as scene
+
+    kt, push = 200.0, 0.1 * 10.0
+    static = push / (3 * kt)
+
+    def moves(**kw: float) -> dict[str, float]:
+        r = _grasp(_ring(3), mu=0.8, force=3.0, k_normal=400.0, k_tangent=kt, **kw)
+        assert r.status == "held", r.message
+        return {d.direction: d.displacement for d in r.directions}
+
+    damped = moves()
+    assert 0.5 * (damped["+z"] + damped["-z"]) == pytest.approx(static, rel=0.03)
+    monkeypatch.setattr(scene, "TIP_DAMPING", 0.0)
+    bare = moves(options=SimulationOptions(damping_ratio=0.0, hold_damping_ratio=0.0))
+    assert max(bare.values()) > 1.5 * static
+
+
+def test_the_grip_is_damped_at_its_own_ratio_from_the_squeeze_on() -> None:
+    """MuJoCo's actuator forces on a free fingertip moving at v: the damping term is -D v,
+    D = sum_i d_i e_i e_i' with d_i = 2 ratio sqrt(k_i m / n), at ``damping_ratio`` while
+    closing and at ``hold_damping_ratio`` once the squeeze has begun."""
+    import mujoco
+
+    from solvers.society.actuation_agent import POINT_TIP_RADIUS
+    from solvers.society.physics.control import FingerPlan
+    from solvers.society.physics.protocol import Sequence
+    from solvers.society.physics.scene import fingertip_scene
+
+    n, m, kn, kt = _ring(3), 0.1, 400.0, 150.0
+    opts = SimulationOptions(damping_ratio=0.7, hold_damping_ratio=4.0)
+    plans, centres = [], {}
+    for i, ni in enumerate(n):
+        c = CENTRE + R * ni
+        K = kn * np.outer(ni, ni) + kt * (np.eye(3) - np.outer(ni, ni))
+        name = f"tip{i}"
+        pre = c + 0.02 * ni
+        centres[name] = pre + POINT_TIP_RADIUS * ni
+        plans.append(
+            FingerPlan(name, c, -POINT_TIP_RADIUS * ni, K, c - 3.0 * ni / kn, pre,
+                       np.zeros(3), np.zeros(3), -3.0 * ni)
+        )  # fmt: skip
+    scene = fingertip_scene(centres, POINT_TIP_RADIUS, plans, _sphere(), m, 0.8, np.zeros(3), opts)
+    seq = Sequence(scene, plans, np.eye(4), opts, None)
+    md, d = scene.model, scene.data
+    h = scene.fingers["tip1"]
+    v = np.array([0.03, -0.02, 0.05])
+
+    def damping_force() -> np.ndarray:
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(md, d)
+        f0 = d.qfrc_actuator[h.dofs].copy()
+        d.qvel[h.dofs] = v  # slide joints along the world axes: J = I
+        mujoco.mj_forward(md, d)
+        d.qvel[:] = 0.0
+        return d.qfrc_actuator[h.dofs] - f0
+
+    def expected(ratio: float) -> np.ndarray:
+        nn = np.outer(n[1], n[1])
+        dn, dt = (2 * ratio * np.sqrt(k * m / 3) for k in (kn, kt))
+        return -(dn * nn + dt * (np.eye(3) - nn)) @ v
+
+    assert np.allclose(damping_force(), expected(0.7), rtol=1e-9, atol=1e-12)
+    seq.squeeze({p.name: p.contact for p in plans})
+    assert np.allclose(damping_force(), expected(4.0), rtol=1e-9, atol=1e-12)
+
+
 def test_the_same_grasp_gives_the_same_result(three_fingers: SimulationResult) -> None:
     """Fixed timestep, no randomness: bit-identical results."""
     again = _grasp(_ring(3), mu=0.8, force=3.0)

@@ -1,9 +1,14 @@
 """The fingers' controller: per finger, joint torques tau = J' (K (x_t - x) - D v) about a
 target x_t in the palm frame (the packet's x_cmd once the squeeze is on), on top of MuJoCo's
 gravity compensation of every hand body and the joints' passive damping. D = sum_i d_i e_i
-e_i' damps the finger's share of the object's mass at ``damping_ratio`` (critical by
-default) along each stiffness direction: a stiffness alone rings under a step push, and
-its overshoot would nearly double the force increments the grip was sized for.
+e_i' damps the finger's share of the object's mass at a ratio along each stiffness
+direction: ``damping_ratio`` (critical by default) while the fingers close, and
+``hold_damping_ratio`` once the squeeze is on (``FingerController.set_damping``). A
+stiffness alone rings under a step push, and its overshoot would nearly double the force
+increments the grip was sized for; damped for the object's share alone the grasp still
+overshoots, because the fingers' own inertia at the fingertip (13-150 g on the Allegro and
+Utah/MIT fingers, against a share of 25-165 g on the grasp suite) and the object's coupled
+rotations are not in that share (docs/physics.md).
 
 K (x_t - x) is built in MuJoCo itself, so the physics runs without Python in its loop: K is
 symmetric positive definite, K = sum_i k_i e_i e_i' over its eigenvectors e_i; per finger a
@@ -33,6 +38,7 @@ POSTURE_GAIN = 0.05  # [N m / rad] null-space pull toward the reference joints
 HOLD_GAIN = 0.5  # [N m / rad] joint position actuators of the fingers without a site
 REF_SITE = "{}_stiffness_frame"
 TIP_SITE = "{}_tip_site"
+ACTUATOR = "{}_k{}"  # finger, stiffness direction 0-2
 
 
 @dataclass(frozen=True)
@@ -87,7 +93,7 @@ def add_actuators(
             gear = [0.0] * 6
             gear[i] = 1.0
             a = spec.add_actuator(
-                name=f"{p.name}_k{i}",
+                name=ACTUATOR.format(p.name, i),
                 trntype=mujoco.mjtTrn.mjTRN_SITE,
                 target=TIP_SITE.format(p.name),
                 refsite=REF_SITE.format(p.name),
@@ -125,12 +131,21 @@ class FingerController:
         self._adr: dict[str, int] = {}
         self._E: dict[str, Array] = {}
         for name, p in plans.items():
-            self._adr[name] = int(model.actuator(f"{name}_k0").id)
+            self._adr[name] = int(model.actuator(ACTUATOR.format(name, 0)).id)
             self._E[name] = _eigenframe(np.asarray(p.stiffness, float))[1]
         for name, q in (holds or {}).items():
             for adr, value in zip(fingers[name][1], q, strict=True):
                 jid = int(np.flatnonzero(model.jnt_qposadr == adr)[0])
                 data.ctrl[int(model.actuator(f"{name}_{model.joint(jid).name}_hold").id)] = value
+
+    def set_damping(self, mass: float, ratio: float) -> None:
+        """Each finger's d_i (``damping``) at ``ratio`` for the object's ``mass``, written
+        into its stiffness actuators' velocity terms (the model's, from the next step on)."""
+        for name, plan in self.plans.items():
+            k = _eigenframe(np.asarray(plan.stiffness, float))[0]
+            d = damping(k, mass, len(self.plans), ratio)
+            a = self._adr[name]
+            self.m.actuator_biasprm[a : a + 3, 2] = -d
 
     def apply(self, targets: dict[str, Array], posture: dict[str, Array]) -> None:
         d = self.d

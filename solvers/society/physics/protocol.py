@@ -147,8 +147,10 @@ class Sequence:
 
     def squeeze(self, start: dict[str, Array]) -> None:
         """The targets ramp from where each finger stopped to its x_cmd; anchored at the
-        touch (the default), x_cmd moves with the touch's offset from the planned site."""
+        touch (the default), x_cmd moves with the touch's offset from the planned site.
+        From here on the fingers are damped at the grip's ratio (``hold_damping_ratio``)."""
         ns = _steps(self.o.squeeze_time, self.o.timestep)
+        self.r.ctrl.set_damping(self.s.mass, self.o.hold_damping_ratio)
         if self.o.anchor == "touch":
             site = {p.name: p.contact for p in self.plans}
             self.cmd = {

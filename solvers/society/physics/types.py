@@ -23,6 +23,11 @@ DIRECTIONS: tuple[tuple[str, tuple[float, float, float]], ...] = (
 )
 DEFAULT_MASS = 0.1  # [kg] an object without a mass
 DEXGRASPBENCH_DISPLACEMENT = 0.10  # [m], any rotation
+# The grip's damping ratio for the object's share of the mass: overdamped, because that
+# share leaves out the fingers' own inertia and the object's coupled rotations. Swept on the
+# grasp suite's plans, seed 0 and the held-out seed 1, the same plans at every ratio
+# (docs/physics.md): 1 held 43 and 40 of 48, 3 held 44 and 43, 4, 5 and 8 held 44 and 44.
+HOLD_DAMPING_RATIO = 5.0
 
 # held: every push held; slipped: some push moved the object past the thresholds; dropped:
 # the object moved past the displacement threshold under gravity alone (settling);
@@ -50,7 +55,9 @@ class SimulationOptions:
     solver_iterations: int = 100
     # the fingers' impedance damping: each finger's share of the object's mass damped at
     # this ratio along each stiffness direction (0: stiffness only, the joints' own damping)
+    # while the fingers close, and at hold_damping_ratio from the squeeze on (the grip)
     damping_ratio: float = 1.0
+    hold_damping_ratio: float = HOLD_DAMPING_RATIO
     # where the squeeze applies the packet's force: "touch" moves x_cmd with the point where
     # the guarded move found the object (x_touch + K^-1 f: the commanded force at the real
     # contact); "packet" keeps x_cmd as the packet gives it (the planned site + K^-1 f), so
