@@ -13,7 +13,9 @@ rotation). ``--k-tangent`` re-derives the packets with one fixed tangential stif
 default policy sizes it per contact: max(100, 2 f_n / (R + r)) N/m,
 solvers/society/commands.py), ``--friction-safety`` and ``--min-normal-force`` plan the
 suite with another grip safety factor (default 1.5) or minimum normal force (default 1 N):
-what-ifs for the planner. Prints and writes DIR/results.md and DIR/results.json: hold rates
+what-ifs for the planner; ``--hold-damping-ratios 1,3,5`` executes every plan once more at
+each of those grip damping ratios (default 5, docs/physics.md): a what-if for the
+Actuation agent on the same plans. Prints and writes DIR/results.md and DIR/results.json: hold rates
 by hand, shape and finger count, the medians of simulated and wall time per plan, and per
 plan its status, the worst direction and why it failed.
 """
@@ -40,6 +42,7 @@ from benchmarks.grasps import HANDS, SHAPES, suite  # noqa: E402
 from robot_models.workspace import BuildParameters  # noqa: E402
 from schemas.commands import HandCommandOut  # noqa: E402
 from schemas.plan import Plan, PlanRequest  # noqa: E402
+from schemas.simulation import SimulationOptions  # noqa: E402
 from service.examples import EXAMPLE_PLANS, examples_dir  # noqa: E402
 from service.planning import plan_grasp, plan_id  # noqa: E402
 from service.settings import get_settings  # noqa: E402
@@ -58,6 +61,7 @@ def run_one(
     cache: Path,
     params: BuildParameters,
     k_tangent: float | None = None,
+    hold_ratios: tuple[float, ...] = (),
 ) -> dict:
     t0 = time.perf_counter()
     planned = plan_grasp(req, plan_id(req.model_dump_json()), cache, params)
@@ -67,6 +71,10 @@ def run_one(
         packets = restiffened(planned.plan, k_tangent)
     sim = run_simulation(req, planned.plan, packets)
     worst = max(sim.directions, key=lambda d: d.displacement, default=None)
+    what_if = {}
+    for z in hold_ratios:
+        alt = run_simulation(req, planned.plan, packets, SimulationOptions(hold_damping_ratio=z))
+        what_if[f"{z:g}"] = [alt.held_all, alt.held_all_dexgraspbench]
     return {
         "name": name,
         "hand": req.hand,
@@ -89,6 +97,7 @@ def run_one(
         "simulated_s": sim.simulated_time,
         "wall_s": sim.wall_time,
         "plan_s": plan_s,
+        "hold_damping_ratios": what_if,
     }
 
 
@@ -176,7 +185,13 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="[N] plan every request with this grip.min_normal_force (a what-if; default 1)",
     )
+    ap.add_argument(
+        "--hold-damping-ratios",
+        default="",
+        help="comma list: every plan executed once more at each grip damping ratio (what-if)",
+    )
     args = ap.parse_args(argv)
+    ratios = tuple(float(z) for z in args.hold_damping_ratios.split(",") if z.strip())
     settings = get_settings()
     cache = Path(args.cache_dir) if args.cache_dir else settings.cache_dir
     params = BuildParameters(
@@ -195,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
             update["min_normal_force"] = args.min_normal_force
         if update:
             req = req.model_copy(update={"grip": req.grip.model_copy(update=update)})
-        rows.append(run_one(name, req, cache, params, args.k_tangent))
+        rows.append(run_one(name, req, cache, params, args.k_tangent, ratios))
         r = rows[-1]
         print(
             f"[{k + 1}/{len(requests)}] {name}: {r['status']}, {r['wall_s']:.1f} s",
@@ -206,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
         for name in EXAMPLE_PLANS:
             doc = (examples_dir() / f"{name}.json").read_text()
             req = PlanRequest.model_validate_json(doc)
-            examples.append(run_one(name, req, cache, params, args.k_tangent))
+            examples.append(run_one(name, req, cache, params, args.k_tangent, ratios))
             print(f"{name}: {examples[-1]['status']}", file=sys.stderr, flush=True)
     doc = {
         "seed": args.seed,
@@ -214,11 +229,17 @@ def main(argv: list[str] | None = None) -> int:
         "k_tangent": args.k_tangent,
         "friction_safety": args.friction_safety,
         "min_normal_force": args.min_normal_force,
+        "hold_damping_ratios": list(ratios),
         "rows": rows,
         "examples": examples,
     }
     (out / "results.json").write_text(json.dumps(doc, indent=2))
     md = markdown(rows, examples)
+    for z in ratios:
+        strict = sum(r["hold_damping_ratios"][f"{z:g}"][0] for r in rows)
+        dgb = sum(r["hold_damping_ratios"][f"{z:g}"][1] for r in rows)
+        md += f"\nGrip damping ratio {z:g} (what-if, same plans): {strict} of {len(rows)} "
+        md += f"held strictly, {dgb} under DexGraspBench's thresholds.\n"
     (out / "results.md").write_text(md)
     print(md)
     print(out, file=sys.stderr)

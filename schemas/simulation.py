@@ -33,6 +33,10 @@ class SimulationOptions(WireModel):
     # "packet" (x_cmd exactly as the packet gives it: a touch off the planned site adds
     # K (site - touch) to the force). docs/physics.md.
     anchor: Literal["touch", "packet"] = "touch"
+    # The fingers' damping ratio from the squeeze on (the grip), for each finger's share of
+    # the object's mass along each stiffness direction; 1 is critical for that share, which
+    # leaves out the fingers' own inertia (docs/physics.md). While closing it is 1.
+    hold_damping_ratio: Annotated[float, Field(ge=0, le=50, allow_inf_nan=False)] = 5.0
 
 
 class SimulationRequest(WireModel):

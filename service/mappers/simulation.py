@@ -31,6 +31,7 @@ def options_of(o: SimulationOptions) -> DomainOptions:
         max_rotation=rot,
         wall_time_limit=o.time_limit_s,
         anchor=o.anchor,
+        hold_damping_ratio=o.hold_damping_ratio,
     )
 
 
