@@ -137,3 +137,77 @@ def _at(p) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = p
     return T
+
+
+def _many_finger_problem(n: int):
+    """The synthetic hand of benchmarks/many_fingers.py (n/2 fingers opposed by n/2 thumbs)
+    on its long cylinder, and the closing poses of the automatic pose's depths and shifts."""
+    from benchmarks.many_fingers import many_finger_hand
+    from robot_models.surfaces import Cylinder
+    from solvers.society.plan import PlanProblem
+
+    hand = many_finger_hand(n)
+    problem = PlanProblem(
+        surface=Cylinder(0.0508, 0.03 * n + 0.1),
+        fingers=hand.finger_names,
+        stability=np.ones(6),
+        anticipated=np.zeros(6),
+        hand=hand,
+    )
+    poses = []
+    for d in closing.DEPTHS:
+        T = auto_hand_pose(replace(problem, initial_depth=d))
+        for s in closing.SHIFTS:
+            shift = np.eye(4)
+            shift[2, 3] = s * 0.05
+            poses.append(T @ shift)
+    return hand, problem, poses
+
+
+def _opposition(state) -> float:
+    return float(np.linalg.norm(sum(s.point.normal for s in state.sites)))
+
+
+def test_many_fingers_choose_in_one_array_pass_what_the_loop_chooses(monkeypatch):
+    """Eight fingers (up to 2^8 combinations of their touches): the ranked pass that hands
+    with more combinations than the loop allows use picks the same sites and joints as the
+    exhaustive loop, at every closing pose of the automatic pose; coordinate descent, used
+    beyond that, ends where no single finger's other touch lowers ||sum n_i||, never below
+    the optimum."""
+    hand, problem, poses = _many_finger_problem(8)
+    clearance = hand_clearance(hand)
+    sweeps = {n: closing.closing_sweeps(hand, n) for n in problem.fingers}
+    compared = 0
+    for T in poses:
+        touches = [
+            closing.closing_touches(hand, n, problem, T, sweeps[n], clearance)
+            for n in problem.fingers
+        ]
+        if any(not t for t in touches) or np.prod([len(t) for t in touches]) < 2:
+            continue
+        monkeypatch.setattr(closing, "EXHAUSTIVE_COMBINATIONS", 10**9)
+        loop = closing.closing_state(problem, hand, clearance, T, sweeps)
+        monkeypatch.setattr(closing, "EXHAUSTIVE_COMBINATIONS", 0)
+        ranked = closing.closing_state(problem, hand, clearance, T, sweeps)
+        monkeypatch.setattr(closing, "RANKED_COMBINATIONS", 0)
+        descent = closing.closing_state(problem, hand, clearance, T, sweeps)
+        monkeypatch.setattr(closing, "RANKED_COMBINATIONS", 2**20)
+        assert (loop is None) == (ranked is None)
+        if loop is None or ranked is None:
+            continue
+        compared += 1
+        for a, b in zip(loop.sites, ranked.sites, strict=True):
+            assert a.finger == b.finger
+            np.testing.assert_array_equal(a.point.position, b.point.position)
+        for name in problem.fingers:
+            np.testing.assert_array_equal(loop.joints[name], ranked.joints[name])
+        if descent is not None:
+            assert _opposition(descent) >= _opposition(loop) - 1e-12
+            by = {n: t for n, t in zip(problem.fingers, touches, strict=True)}
+            chosen = {s.finger: s.point.normal for s in descent.sites}
+            total = sum(chosen.values())
+            for name, ts in by.items():
+                for t in ts:  # no single finger's other touch lowers the norm
+                    other = total - chosen[name] + t.point.normal
+                    assert np.linalg.norm(other) >= np.linalg.norm(total) - 1e-12
+    assert compared >= 3

@@ -24,7 +24,9 @@ best plan. Deterministic.
 from __future__ import annotations
 
 import itertools
+import math
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -43,6 +45,12 @@ SHIFTS = (-0.4, -0.2, 0.0, 0.2, 0.4)  # across the palm, in units of the object'
 SWEEP_STEPS = 40  # joint-space steps of a closing sweep
 SPREADS = 5  # first-joint values a sweep may hold: its limits' quarter points (and nominal)
 MAX_PENETRATION = 0.002  # [m] the deepest a start's links may sit in the object
+# The combinations of the fingers' touches (up to two per finger) are looped over in Python
+# up to this many (every real hand: 2^12); above it they are ranked in one array pass (up
+# to RANKED_COMBINATIONS: 20 fingers), beyond that found by coordinate descent.
+EXHAUSTIVE_COMBINATIONS = 4096
+RANKED_COMBINATIONS = 2**20
+TIE = 1e-9  # the ranked pass re-scans combinations this close to its choice exactly
 
 
 @dataclass(frozen=True)
@@ -150,21 +158,89 @@ def closing_state(
     nominal = {n: hand.finger(n).nominal for n in problem.fingers}
     parked = park_idle(problem, GraspState(problem.surface, (), T_world_palm, nominal), clearance)
     idle = {n: q for n, q in parked.joints.items() if n not in nominal}
-    best: tuple[float, GraspState] | None = None
-    for combo in itertools.product(*touches):
+
+    def state_of(combo: tuple[Touch, ...]) -> GraspState:
         sites = tuple(
             Site(n, t.point, n in problem.fixed)
             for n, t in zip(problem.fingers, combo, strict=True)
         )
         joints = {n: t.q for n, t in zip(problem.fingers, combo, strict=True)}
-        state = GraspState(problem.surface, sites, T_world_palm, {**joints, **idle})
+        return GraspState(problem.surface, sites, T_world_palm, {**joints, **idle})
+
+    def clear(state: GraspState) -> bool:
+        return clearance is None or clearance.minimum(state) >= -MAX_PENETRATION
+
+    if math.prod(map(len, touches)) > EXHAUSTIVE_COMBINATIONS:
+        return _ranked_combination(touches, state_of, clear)
+    best: tuple[float, GraspState] | None = None
+    for combo in itertools.product(*touches):
         opposition = float(np.linalg.norm(sum(t.point.normal for t in combo)))
         if best is not None and opposition >= best[0]:
             continue
-        if clearance is not None and clearance.minimum(state) < -MAX_PENETRATION:
+        state = state_of(combo)
+        if not clear(state):
             continue
         best = (opposition, state)
     return None if best is None else best[1]
+
+
+def _ranked_combination(
+    touches: list[list[Touch]],
+    state_of: Callable[[tuple[Touch, ...]], GraspState],
+    clear: Callable[[GraspState], bool],
+) -> GraspState | None:
+    """The same choice as the exhaustive loop for hands whose combinations are too many to
+    loop over in Python (many fingers): every combination's opposition in one array pass
+    (up to ``RANKED_COMBINATIONS``), then the clear one with the least, ties settled by
+    the loop's own scan of the near ones, so the choice is the loop's; beyond that, one
+    combination by coordinate descent on ||sum n_i|| (each finger's touch in turn, until
+    none changes)."""
+    normals = [np.array([t.point.normal for t in ts]) for ts in touches]
+    total = math.prod(map(len, touches))
+    if total <= RANKED_COMBINATIONS:
+        index = np.indices([len(ts) for ts in touches]).reshape(len(touches), -1).T
+        acc = np.zeros((total, 3))
+        for f, nf in enumerate(normals):  # in the fingers' order, as the loop's sum
+            acc += nf[index[:, f]]
+        opposition = np.sqrt(np.einsum("ij,ij->i", acc, acc))
+
+        def combo(c: int) -> tuple[Touch, ...]:
+            return tuple(ts[i] for ts, i in zip(touches, index[c], strict=True))
+
+        unclear, first = set(), None
+        for c in np.argsort(opposition, kind="stable"):  # the least clear one ...
+            if clear(state_of(combo(int(c)))):
+                first = int(c)
+                break
+            unclear.add(int(c))
+        if first is None:
+            return None
+        # ... then the loop's own scan (its sums and norms, product order) over the ones
+        # that may tie with it in the last bits: the loop's choice, bit for bit
+        best: tuple[float, GraspState] | None = None
+        for c in np.flatnonzero(opposition <= opposition[first] + TIE):
+            if int(c) in unclear:
+                continue
+            cc = combo(int(c))
+            value = float(np.linalg.norm(sum(t.point.normal for t in cc)))
+            if best is not None and value >= best[0]:
+                continue
+            state = state_of(cc)
+            if clear(state):
+                best = (value, state)
+        return None if best is None else best[1]
+    choice = [0] * len(touches)
+    acc = np.sum([nf[0] for nf in normals], axis=0)
+    changed = True
+    while changed:
+        changed = False
+        for f, nf in enumerate(normals):
+            rest = acc - nf[choice[f]]
+            best = int(np.argmin(np.linalg.norm(rest + nf, axis=1)))
+            if np.linalg.norm(rest + nf[best]) < np.linalg.norm(rest + nf[choice[f]]):
+                choice[f], acc, changed = best, rest + nf[best], True
+    state = state_of(tuple(ts[i] for ts, i in zip(touches, choice, strict=True)))
+    return state if clear(state) else None
 
 
 def closing_starts(
