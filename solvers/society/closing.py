@@ -236,9 +236,9 @@ def _ranked_combination(
         changed = False
         for f, nf in enumerate(normals):
             rest = acc - nf[choice[f]]
-            best = int(np.argmin(np.linalg.norm(rest + nf, axis=1)))
-            if np.linalg.norm(rest + nf[best]) < np.linalg.norm(rest + nf[choice[f]]):
-                choice[f], acc, changed = best, rest + nf[best], True
+            pick = int(np.argmin(np.linalg.norm(rest + nf, axis=1)))
+            if np.linalg.norm(rest + nf[pick]) < np.linalg.norm(rest + nf[choice[f]]):
+                choice[f], acc, changed = pick, rest + nf[pick], True
     state = state_of(tuple(ts[i] for ts, i in zip(touches, choice, strict=True)))
     return state if clear(state) else None
 
