@@ -6,18 +6,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
+import osqp
 from numpy.typing import NDArray
 
 from robot_models.arrays import Array
 from solvers.programs.conic import ConicProgram
 from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
 from solvers.programs.template import BlockProgram
-
-if TYPE_CHECKING:
-    import osqp
 
 _OSQP_STATUS = {
     1: SolveStatus.OPTIMAL,
@@ -112,8 +109,6 @@ class QuadraticProgram(BlockProgram):
         lo, hi = self._bounds()
         try:
             if self._osqp is None or options != self._osqp_options:
-                import osqp  # only for solver "osqp": it imports jinja2 (~50 ms at start-up)
-
                 self._osqp = osqp.OSQP()
                 kw: dict[str, object] = dict(
                     verbose=False,
