@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import gc
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -58,3 +60,18 @@ def record_plans(agent, monkeypatch) -> list:
 
     monkeypatch.setattr(agent, "_plan_from", recorded)
     return own
+
+
+@contextmanager
+def no_client_gc() -> Iterator[None]:
+    """The test process's garbage collector off while a stall probe times the server: a
+    full collection of the suite's heap pauses every thread of the test process for 0.1 s
+    or more (measured: 103 ms after four test modules), which the probe would count as the
+    server's latency."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()

@@ -20,6 +20,7 @@ from robot_models.spec import NAME_PATTERN as SPEC_NAME_PATTERN
 from schemas.common import NAME_PATTERN
 from service.examples import examples_dir
 from service.limits import UploadLimits
+from tests.helpers import no_client_gc
 from tests.server import Server
 
 EX = examples_dir()
@@ -326,15 +327,16 @@ def test_uploads_beyond_the_limits_are_refused_before_building(server) -> None:
     for label, (urdf, spec_doc, limit) in HUGE.items():
         before = rss_mb(pid)
         stop, worst = threading.Event(), []
-        probe = threading.Thread(target=_stall_probe, args=(server, stop, worst))
-        probe.start()
-        while not worst:  # the probe is answering before the upload starts
-            time.sleep(0.001)
-        t = time.perf_counter()
-        r = upload(server, urdf, spec_doc)
-        took = time.perf_counter() - t
-        stop.set()
-        probe.join()
+        with no_client_gc():
+            probe = threading.Thread(target=_stall_probe, args=(server, stop, worst))
+            probe.start()
+            while not worst:  # the probe is answering before the upload starts
+                time.sleep(0.001)
+            t = time.perf_counter()
+            r = upload(server, urdf, spec_doc)
+            took = time.perf_counter() - t
+            stop.set()
+            probe.join()
         p = refused(r)
         assert f"'{limit}'" in p["detail"], (label, p)
         assert took < 2.0, (label, took)

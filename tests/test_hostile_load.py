@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from service.examples import examples_dir
+from tests.helpers import no_client_gc
 from tests.server import Server
 
 PROBLEM = "application/problem+json"
@@ -103,15 +104,16 @@ def test_healthz_answers_within_100_ms_while_the_worst_requests_run(live) -> Non
             doc["friction"] = 0.5 + 0.01 * k  # a new plan each time
             return c.post(live.url + "/v1/plans", json=doc).status_code
 
-    prober = threading.Thread(target=probe)
-    prober.start()
-    try:
-        time.sleep(0.2)
-        with ThreadPoolExecutor(6) as ex:
-            codes = list(ex.map(load, range(12)))
-    finally:
-        done.set()
-        prober.join()
+    with no_client_gc():
+        prober = threading.Thread(target=probe)
+        prober.start()
+        try:
+            time.sleep(0.2)
+            with ThreadPoolExecutor(6) as ex:
+                codes = list(ex.map(load, range(12)))
+        finally:
+            done.set()
+            prober.join()
     assert all(c < 500 for c in codes), codes
     assert codes.count(201) == 3 and codes.count(422) == 3
     assert len(latencies) > 20 and max(latencies) < 0.1, f"longest {max(latencies):.3f} s"
