@@ -72,10 +72,24 @@ def live(tmp_path_factory, workspace_cache) -> Iterator[Server]:
     s.stop()
 
 
+def _quiet(url: str, answers: int = 20, within: float = 0.02, timeout: float = 30.0) -> None:
+    """Wait until ``answers`` consecutive /healthz answers each take under ``within`` [s]:
+    the machine and the server at rest before a stall probe starts timing."""
+    end, run = time.monotonic() + timeout, 0
+    with httpx.Client(base_url=url, timeout=5) as c:
+        while run < answers:
+            assert time.monotonic() < end, "the server never answered promptly at rest"
+            t0 = time.perf_counter()
+            c.get("/healthz")
+            run = run + 1 if time.perf_counter() - t0 < within else 0
+            time.sleep(0.01)
+
+
 def test_healthz_answers_within_100_ms_while_the_worst_requests_run(live) -> None:
     """An event-loop stall probe: /healthz every 10 ms while figures render, packets are
     computed (IK), a body near the size limit is parsed and plans run; no answer takes
-    100 ms or more, and none of the load is a 5xx."""
+    100 ms or more, and none of the load is a 5xx. Timed from a server at rest (``_quiet``),
+    with the test process's garbage collector off (``no_client_gc``)."""
     fig5 = httpx.post(live.url + "/v1/plans", json=body("fig5_index_isotropic"), timeout=120)
     assert fig5.status_code == 201, fig5.text
     loc = live.url + fig5.headers["location"]
@@ -83,6 +97,7 @@ def test_healthz_answers_within_100_ms_while_the_worst_requests_run(live) -> Non
     big["pad"] = "x" * 900_000  # an unknown field, parsed and refused (422)
     latencies: list[float] = []
     done = threading.Event()
+    _quiet(live.url)  # what earlier tests left running (their servers' workers) is done
 
     def probe() -> None:
         with httpx.Client(base_url=live.url, timeout=5) as c:
