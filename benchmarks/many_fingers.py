@@ -19,7 +19,7 @@ import numpy as np
 from robot_models.hand import Hand
 from robot_models.spec import parse_spec
 from robot_models.surfaces import Cylinder
-from robot_models.workspace import BuildParameters, load_or_build
+from robot_models.workspace import BuildParameters, WorkspaceModel, load_or_build
 from solvers.society.conditioning_agent import plan
 from solvers.society.grasp_model import PlanSettings
 from solvers.society.plan import PlanProblem
@@ -87,6 +87,26 @@ def many_finger_hand(n: int) -> Hand:
     return Hand("\n".join(parts), spec)  # type: ignore[arg-type]
 
 
+def many_finger_problem(
+    hand: Hand, workspaces: dict[str, WorkspaceModel] | None = None
+) -> PlanProblem:
+    """The stability task on a cylinder long enough for all the hand's fingers (40
+    iterations at most, 120 s); without workspace models the problem serves the closing
+    search alone."""
+    n = len(hand.finger_names)
+    return PlanProblem(
+        surface=Cylinder(0.0508, 0.03 * n + 0.1),
+        fingers=hand.finger_names,
+        stability=np.ones(6),
+        anticipated=np.zeros(6),
+        hand=hand,
+        workspaces=workspaces or {},
+        settings=PlanSettings(torque_scale=0.0508),
+        max_iterations=40,
+        deadline_s=120,
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--fingers", type=int, nargs="+", default=[8, 16])
@@ -106,17 +126,7 @@ def main() -> None:
             for f in hand.finger_names
         }
         build = time.perf_counter() - t0
-        problem = PlanProblem(
-            surface=Cylinder(0.0508, 0.03 * n + 0.1),
-            fingers=hand.finger_names,
-            stability=np.ones(6),
-            anticipated=np.zeros(6),
-            hand=hand,
-            workspaces=ws,
-            settings=PlanSettings(torque_scale=0.0508),
-            max_iterations=40,
-            deadline_s=120,
-        )
+        problem = many_finger_problem(hand, ws)
         times = []
         for _ in range(args.repeat):
             t0 = time.perf_counter()

@@ -40,8 +40,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks.many_fingers import many_finger_hand  # noqa: E402
-from robot_models.surfaces import Cylinder  # noqa: E402
+from benchmarks.many_fingers import many_finger_hand, many_finger_problem  # noqa: E402
 from robot_models.workspace import BuildParameters, load_or_build  # noqa: E402
 from schemas.plan import PlanRequest  # noqa: E402
 from service.examples import examples_dir  # noqa: E402
@@ -50,7 +49,6 @@ from service.settings import get_settings  # noqa: E402
 from service.solver_comparison.instances import random_grasp  # noqa: E402
 from solvers.programs.status import SolverOptions  # noqa: E402
 from solvers.society.conditioning_agent import plan  # noqa: E402
-from solvers.society.grasp_model import PlanSettings  # noqa: E402
 from solvers.society.plan import GraspPlan, PlanProblem  # noqa: E402
 from solvers.subproblems.task import TaskSet, task_set  # noqa: E402
 from solvers.subproblems.task_error import TaskError  # noqa: E402
@@ -78,6 +76,16 @@ def fit(x: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, float]:
     X = np.column_stack([np.ones(len(t)), np.log(x)])
     b, *_ = np.linalg.lstsq(X, np.log(t), rcond=None)
     return b, float(np.max(np.abs(np.exp(X @ b) / t - 1.0)))
+
+
+def _fit_line(
+    title: str, x: np.ndarray, t: list[float], names: tuple[str, ...], digits: int
+) -> str:
+    """One sentence: the fitted law t = a x_1^b_1 ... and its largest relative error."""
+    b, worst = fit(x, np.asarray(t, float))
+    law = " x ".join(f"{v}^{e:.2f}" for v, e in zip(names, b[1:], strict=True))
+    a = f"{np.exp(b[0]):.{digits}f}"
+    return f"{title}: t = {a} ms x {law} (largest relative error {100 * worst:.0f} %)."
 
 
 def task_error_grid(repeat: int, seed: int = 0) -> list[dict]:
@@ -138,18 +146,7 @@ def synthetic_plans(repeat: int) -> list[dict]:
         hand = many_finger_hand(n)
         params = BuildParameters(samples=2**14)
         ws = {f: load_or_build(hand, f, cache, params) for f in hand.finger_names}
-        problem = PlanProblem(
-            surface=Cylinder(0.0508, 0.03 * n + 0.1),
-            fingers=hand.finger_names,
-            stability=np.ones(6),
-            anticipated=np.zeros(6),
-            hand=hand,
-            workspaces=ws,
-            settings=PlanSettings(torque_scale=0.0508),
-            max_iterations=40,
-            deadline_s=120,
-        )
-        med, p = _timed_plans(problem, repeat)
+        med, p = _timed_plans(many_finger_problem(hand, ws), repeat)
         rows.append(_plan_row(f"synthetic {n}", n, 12, med, p))
     return rows
 
@@ -208,12 +205,7 @@ def markdown(grid: list[dict], plans: dict[str, list[dict]]) -> str:
         out.append(f"| {n} | " + " | ".join(cells) + " |")
     X = np.array([[r["contacts"], r["tasks"]] for r in grid], float)
     for key, label in (("bare_ms", "Clarabel's solve"), ("fast_ms", "the fast path")):
-        b, worst = fit(X, np.array([r[key] for r in grid]))
-        out.append("")
-        out.append(
-            f"Fit, {label}: t = {np.exp(b[0]):.3f} ms x n^{b[1]:.2f} x K^{b[2]:.2f} "
-            f"(largest relative error of the fit {100 * worst:.0f} %)."
-        )
+        out += ["", _fit_line(f"Fit, {label}", X, [r[key] for r in grid], ("n", "K"), 3)]
     for title, rows in plans.items():
         if not rows:
             continue
@@ -222,21 +214,13 @@ def markdown(grid: list[dict], plans: dict[str, list[dict]]) -> str:
     if len(syn) >= 2:
         n = np.array([r["contacts"] for r in syn], float)
         for key, label in (("plan_ms", "plan"), ("per_iteration_ms", "one iteration")):
-            b, worst = fit(n, np.array([r[key] for r in syn]))
-            out.append("")
-            out.append(
-                f"Fit, the synthetic hand's {label}: t = {np.exp(b[0]):.1f} ms x n^{b[1]:.2f} "
-                f"(largest relative error {100 * worst:.0f} %)."
-            )
+            title = f"Fit, the synthetic hand's {label}"
+            out += ["", _fit_line(title, n, [r[key] for r in syn], ("n",), 1)]
     ks = plans.get("Plans against the task set's size: Fig. 7, four fingers", [])
     if len(ks) >= 2:
         k = np.array([r["tasks"] for r in ks], float)
-        b, worst = fit(k, np.array([r["plan_ms"] for r in ks]))
-        out.append("")
-        out.append(
-            f"Fit, Fig. 7's plan against K: t = {np.exp(b[0]):.1f} ms x K^{b[1]:.2f} "
-            f"(largest relative error {100 * worst:.0f} %)."
-        )
+        title = "Fit, Fig. 7's plan against K"
+        out += ["", _fit_line(title, k, [r["plan_ms"] for r in ks], ("K",), 1)]
     return "\n".join(out) + "\n"
 
 

@@ -142,18 +142,10 @@ def _at(p) -> np.ndarray:
 def _many_finger_problem(n: int):
     """The synthetic hand of benchmarks/many_fingers.py (n/2 fingers opposed by n/2 thumbs)
     on its long cylinder, and the closing poses of the automatic pose's depths and shifts."""
-    from benchmarks.many_fingers import many_finger_hand
-    from robot_models.surfaces import Cylinder
-    from solvers.society.plan import PlanProblem
+    from benchmarks.many_fingers import many_finger_hand, many_finger_problem
 
     hand = many_finger_hand(n)
-    problem = PlanProblem(
-        surface=Cylinder(0.0508, 0.03 * n + 0.1),
-        fingers=hand.finger_names,
-        stability=np.ones(6),
-        anticipated=np.zeros(6),
-        hand=hand,
-    )
+    problem = many_finger_problem(hand)
     poses = []
     for d in closing.DEPTHS:
         T = auto_hand_pose(replace(problem, initial_depth=d))

@@ -79,7 +79,7 @@ def test_the_table_states_the_fit_of_its_rows() -> None:
         for n in m.SYNTHETIC
     ]
     md = m.markdown(grid, {"Plans against contacts: the synthetic hand": syn})
-    assert "t = 0.060 ms x n^0.90 x K^1.05 (largest relative error of the fit 0 %)" in md
+    assert "t = 0.060 ms x n^0.90 x K^1.05 (largest relative error 0 %)" in md
     assert "t = 0.090 ms x n^0.80 x K^1.00" in md
     assert "plan: t = 50.0 ms x n^1.50" in md
     assert "one iteration: t = 5.0 ms x n^1.50" in md
