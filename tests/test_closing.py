@@ -141,19 +141,12 @@ def _at(p) -> np.ndarray:
 
 def _many_finger_problem(n: int):
     """The synthetic hand of benchmarks/many_fingers.py (n/2 fingers opposed by n/2 thumbs)
-    on its long cylinder, and the closing poses of the automatic pose's depths and shifts."""
+    on its long cylinder, and the closing search's own poses."""
     from benchmarks.many_fingers import many_finger_hand, many_finger_problem
 
     hand = many_finger_hand(n)
     problem = many_finger_problem(hand)
-    poses = []
-    for d in closing.DEPTHS:
-        T = auto_hand_pose(replace(problem, initial_depth=d))
-        for s in closing.SHIFTS:
-            shift = np.eye(4)
-            shift[2, 3] = s * 0.05
-            poses.append(T @ shift)
-    return hand, problem, poses
+    return hand, problem, closing.closing_poses(problem)
 
 
 def _opposition(state) -> float:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import itertools
 import math
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -172,15 +172,25 @@ def closing_state(
 
     if math.prod(map(len, touches)) > EXHAUSTIVE_COMBINATIONS:
         return _ranked_combination(touches, state_of, clear)
+    return _least_clear(itertools.product(*touches), state_of, clear)
+
+
+def _least_clear(
+    combos: Iterable[tuple[Touch, ...]],
+    state_of: Callable[[tuple[Touch, ...]], GraspState],
+    clear: Callable[[GraspState], bool],
+) -> GraspState | None:
+    """The first of ``combos`` (in their order) with the least ||sum n_i|| among those
+    that keep the hand clear; a combination's clearance is checked only when it would
+    improve on the best so far."""
     best: tuple[float, GraspState] | None = None
-    for combo in itertools.product(*touches):
+    for combo in combos:
         opposition = float(np.linalg.norm(sum(t.point.normal for t in combo)))
         if best is not None and opposition >= best[0]:
             continue
         state = state_of(combo)
-        if not clear(state):
-            continue
-        best = (opposition, state)
+        if clear(state):
+            best = (opposition, state)
     return None if best is None else best[1]
 
 
@@ -217,18 +227,8 @@ def _ranked_combination(
             return None
         # ... then the loop's own scan (its sums and norms, product order) over the ones
         # that may tie with it in the last bits: the loop's choice, bit for bit
-        best: tuple[float, GraspState] | None = None
-        for c in np.flatnonzero(opposition <= opposition[first] + TIE):
-            if int(c) in unclear:
-                continue
-            cc = combo(int(c))
-            value = float(np.linalg.norm(sum(t.point.normal for t in cc)))
-            if best is not None and value >= best[0]:
-                continue
-            state = state_of(cc)
-            if clear(state):
-                best = (value, state)
-        return None if best is None else best[1]
+        near = np.flatnonzero(opposition <= opposition[first] + TIE)
+        return _least_clear((combo(int(c)) for c in near if int(c) not in unclear), state_of, clear)
     choice = [0] * len(touches)
     acc = np.sum([nf[0] for nf in normals], axis=0)
     changed = True
@@ -243,28 +243,34 @@ def _ranked_combination(
     return state if clear(state) else None
 
 
+def closing_poses(problem: PlanProblem, roll: float = 0.0) -> list[Array]:
+    """The hand poses the closing search closes from: the request's, else the automatic
+    pose at each depth, each shifted across the palm by ``SHIFTS`` of the object's extent
+    (and turned by ``roll`` about the approach axis)."""
+    if problem.hand_pose is not None:
+        return [problem.hand_pose]
+    depths = DEPTHS if problem.initial_depth is None else (problem.initial_depth,)
+    near = problem.surface.project(np.array([-10 * problem.surface.bounding_radius, 0, 0]))
+    extent = -float(near.position[0])
+    poses = []
+    for d in depths:
+        T = auto_hand_pose(replace(problem, initial_depth=d))
+        for s in SHIFTS:
+            shift = np.eye(4)
+            shift[2, 3] = s * extent
+            poses.append(rolled_pose(problem, T @ shift, roll) if roll else T @ shift)
+    return poses
+
+
 def closing_starts(
     problem: PlanProblem, sites: HandSites, clearance: HandClearance | None, roll: float = 0.0
 ) -> list[GraspState]:
     """Every start the closing search finds, fingers solved onto their sites and clear of
     the object (the IK puts each fingertip the virtual margin off its site); ``roll``
     [rad] turns the automatic poses about their approach axis (``rolled_pose``)."""
-    if problem.hand_pose is not None:
-        poses = [problem.hand_pose]
-    else:
-        depths = DEPTHS if problem.initial_depth is None else (problem.initial_depth,)
-        near = problem.surface.project(np.array([-10 * problem.surface.bounding_radius, 0, 0]))
-        extent = -float(near.position[0])
-        poses = []
-        for d in depths:
-            T = auto_hand_pose(replace(problem, initial_depth=d))
-            for s in SHIFTS:
-                shift = np.eye(4)
-                shift[2, 3] = s * extent
-                poses.append(rolled_pose(problem, T @ shift, roll) if roll else T @ shift)
     out = []
     sweeps = {n: closing_sweeps(sites.hand, n) for n in problem.fingers}
-    for T in poses:
+    for T in closing_poses(problem, roll):
         state = closing_state(problem, sites.hand, clearance, T, sweeps)
         if state is None:
             continue

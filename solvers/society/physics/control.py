@@ -129,10 +129,11 @@ class FingerController:
         self.m, self.d, self.fingers, self.plans = model, data, fingers, plans
         self._jac = np.zeros((3, model.nv))
         self._adr: dict[str, int] = {}
+        self._k: dict[str, Array] = {}
         self._E: dict[str, Array] = {}
         for name, p in plans.items():
             self._adr[name] = int(model.actuator(ACTUATOR.format(name, 0)).id)
-            self._E[name] = _eigenframe(np.asarray(p.stiffness, float))[1]
+            self._k[name], self._E[name] = _eigenframe(np.asarray(p.stiffness, float))
         for name, q in (holds or {}).items():
             for adr, value in zip(fingers[name][1], q, strict=True):
                 jid = int(np.flatnonzero(model.jnt_qposadr == adr)[0])
@@ -141,9 +142,8 @@ class FingerController:
     def set_damping(self, mass: float, ratio: float) -> None:
         """Each finger's d_i (``damping``) at ``ratio`` for the object's ``mass``, written
         into its stiffness actuators' velocity terms (the model's, from the next step on)."""
-        for name, plan in self.plans.items():
-            k = _eigenframe(np.asarray(plan.stiffness, float))[0]
-            d = damping(k, mass, len(self.plans), ratio)
+        for name in self.plans:
+            d = damping(self._k[name], mass, len(self.plans), ratio)
             a = self._adr[name]
             self.m.actuator_biasprm[a : a + 3, 2] = -d
 
