@@ -13,6 +13,7 @@ from robot_models.surfaces.box import RoundedBox
 from robot_models.surfaces.sphere import Sphere
 from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolverOptions
+from solvers.programs.template import SparseTemplate
 from solvers.subproblems.differential_ik import DifferentialIK, box_qp
 
 
@@ -137,3 +138,27 @@ def test_task_error_scatter_writes_what_the_block_writes_do(seed: int) -> None:
         np.testing.assert_allclose(a.residuals, b.residuals, atol=1e-12)
         np.testing.assert_allclose(a.forces, b.forces, atol=1e-12)
         system = random_system(rng, 3)
+
+
+def test_templates_of_one_structure_share_the_pattern_not_the_values() -> None:
+    """Two templates built from the same blocks share the cached pattern (no recompute per
+    plan) but not their values: each matrix is its own dense assembly."""
+    rng = np.random.default_rng(3)
+    blocks = [(0, 0, (3, 3)), (3, 1, (2, 4)), (0, 4, (2, 1))]
+    a, b = SparseTemplate((5, 5), blocks), SparseTemplate((5, 5), list(blocks))
+    assert a._perm is b._perm
+    dense = {}
+    for t in (a, b):
+        M = np.zeros((5, 5))
+        for i, (r, c, (h, w)) in enumerate(blocks):
+            v = rng.normal(size=(h, w))
+            t.set(i, v)
+            M[r : r + h, c : c + w] = v
+        dense[id(t)] = M
+    for t in (a, b):
+        assert np.array_equal(t.matrix().toarray(), dense[id(t)])
+        assert np.array_equal(t.matrix().data, t.data())
+    P = SparseTemplate((4, 4), [(0, 0, (4, 4))], True)
+    S = rng.normal(size=(4, 4))
+    P.set(0, S)
+    assert np.array_equal(P.matrix().toarray(), np.triu(S))

@@ -7,11 +7,66 @@ blocks and reads the CSC data vector through a permutation computed once.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import lru_cache
+
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from robot_models.arrays import Array
+
+Block = tuple[int, int, tuple[int, int]]
+BlockSlice = tuple[slice, tuple[int, int], NDArray[np.bool_] | None]
+
+
+@dataclass(frozen=True)
+class Pattern:
+    """A template's fixed sparsity pattern: where each block's values lie in the value
+    vector, the permutation into CSC order, and the zero CSC matrix of that pattern."""
+
+    slices: tuple[BlockSlice, ...]
+    perm: NDArray[np.int64]
+    size: int
+    csc: sp.csc_matrix
+
+
+@lru_cache(maxsize=512)
+def pattern(shape: tuple[int, int], blocks: tuple[Block, ...], upper: bool) -> Pattern:
+    """The pattern of ``blocks`` in a ``shape`` matrix (only the upper triangle of each
+    block with ``upper``), computed once per structure: every plan builds the same
+    subproblems, and its programs share these read-only arrays (each keeps its own values
+    and its own solver)."""
+    rows_of: list[NDArray[np.int64]] = []
+    cols_of: list[NDArray[np.int64]] = []
+    slices: list[BlockSlice] = []
+    size = 0
+    for row, col, bshape in blocks:
+        r, c = np.meshgrid(
+            np.arange(row, row + bshape[0]), np.arange(col, col + bshape[1]), indexing="ij"
+        )
+        keep = None
+        if upper:  # P: only the upper triangle is stored
+            keep = (r <= c).ravel()
+            keep.flags.writeable = False
+            r, c = r.ravel()[keep], c.ravel()[keep]
+        rows_of.append(np.asarray(r).ravel())
+        cols_of.append(np.asarray(c).ravel())
+        n = rows_of[-1].size
+        slices.append((slice(size, size + n), bshape, keep))
+        size += n
+    rows = np.concatenate(rows_of) if rows_of else np.zeros(0, np.int64)
+    cols = np.concatenate(cols_of) if cols_of else np.zeros(0, np.int64)
+    if rows.size and (rows.max() >= shape[0] or cols.max() >= shape[1]):
+        raise ValueError("a block lies outside the matrix")
+    order = np.lexsort((rows, cols))  # CSC order: by column, then row
+    if rows.size and np.any((np.diff(cols[order]) == 0) & (np.diff(rows[order]) == 0)):
+        raise ValueError("blocks overlap")
+    order.flags.writeable = False
+    indptr = np.zeros(shape[1] + 1, dtype=np.int64)
+    np.add.at(indptr, cols + 1, 1)
+    csc = sp.csc_matrix((np.zeros(size), rows[order], np.cumsum(indptr)), shape=shape)
+    return Pattern(tuple(slices), order, size, csc)
 
 
 class SparseTemplate:
@@ -24,42 +79,20 @@ class SparseTemplate:
     def __init__(
         self,
         shape: tuple[int, int],
-        blocks: list[tuple[int, int, tuple[int, int]]],
+        blocks: list[Block],
         upper_triangular: bool = False,
     ) -> None:
         self.shape = shape
         self.upper = upper_triangular
-        rows_of: list[NDArray[np.int64]] = []
-        cols_of: list[NDArray[np.int64]] = []
-        self._slices: list[tuple[slice, tuple[int, int], NDArray[np.bool_] | None]] = []
-        size = 0
-        for row, col, bshape in blocks:
-            r, c = np.meshgrid(
-                np.arange(row, row + bshape[0]), np.arange(col, col + bshape[1]), indexing="ij"
-            )
-            keep = None
-            if self.upper:  # P: only the upper triangle is stored
-                keep = (r <= c).ravel()
-                r, c = r.ravel()[keep], c.ravel()[keep]
-            rows_of.append(np.asarray(r).ravel())
-            cols_of.append(np.asarray(c).ravel())
-            n = rows_of[-1].size
-            self._slices.append((slice(size, size + n), bshape, keep))
-            size += n
-        rows = np.concatenate(rows_of) if rows_of else np.zeros(0, np.int64)
-        cols = np.concatenate(cols_of) if cols_of else np.zeros(0, np.int64)
-        if rows.size and (rows.max() >= self.shape[0] or cols.max() >= self.shape[1]):
-            raise ValueError("a block lies outside the matrix")
-        order = np.lexsort((rows, cols))  # CSC order: by column, then row
-        if rows.size and np.any((np.diff(cols[order]) == 0) & (np.diff(rows[order]) == 0)):
-            raise ValueError("blocks overlap")
-        self._perm: NDArray[np.int64] = order
-        self._values = np.zeros(size)
-        indptr = np.zeros(self.shape[1] + 1, dtype=np.int64)
-        np.add.at(indptr, cols + 1, 1)
-        self._csc = sp.csc_matrix(
-            (np.zeros(size), rows[order], np.cumsum(indptr)), shape=self.shape
+        pat = pattern(
+            (int(shape[0]), int(shape[1])),
+            tuple((int(r), int(c), (int(b[0]), int(b[1]))) for r, c, b in blocks),
+            bool(upper_triangular),
         )
+        self._slices = pat.slices
+        self._perm: NDArray[np.int64] = pat.perm
+        self._values = np.zeros(pat.size)
+        self._csc = pat.csc
 
     def set(self, block_id: int, values: ArrayLike) -> None:
         """Write a block's dense values (shape as declared)."""
@@ -112,8 +145,8 @@ class BlockProgram:
     def __init__(self, n_vars: int) -> None:
         self.n = n_vars
         self.m = 0
-        self._A_blocks: list[tuple[int, int, tuple[int, int]]] = []
-        self._P_blocks: list[tuple[int, int, tuple[int, int]]] = []
+        self._A_blocks: list[Block] = []
+        self._P_blocks: list[Block] = []
         self.A = SparseTemplate((0, n_vars), [])
         self.P = SparseTemplate((n_vars, n_vars), [], True)
 
