@@ -10,6 +10,7 @@ import pytest
 from robot_models.registry import load_hand
 from robot_models.surfaces import Cylinder
 from robot_models.surfaces.box import RoundedBox
+from robot_models.surfaces.ellipsoid import Ellipsoid
 from robot_models.surfaces.sphere import Sphere
 from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolverOptions
@@ -99,6 +100,40 @@ def test_batched_signed_distances_match_the_closest_point(surface) -> None:
     d = surface.signed_distances(X)
     np.testing.assert_allclose(d, [surface.signed_distance(x) for x in X], atol=1e-14)
     assert (d < 0).any() and (d > 0).any()
+
+
+@pytest.mark.parametrize(
+    "surface",
+    [
+        Cylinder(0.05, 0.2),
+        Sphere(0.04),
+        RoundedBox([0.03, 0.04, 0.05], 0.005),
+        Ellipsoid([0.03, 0.05, 0.08]),
+    ],
+    ids=["cylinder", "sphere", "box", "ellipsoid"],
+)
+def test_every_paths_first_touch_at_once_is_each_paths_own(surface) -> None:
+    """``first_within_each`` (one distance pass over every path) finds, for each path, the
+    same first point within reach, at the same signed distance, as ``signed_distance`` at
+    every point of that path alone; paths that start inside, cross and miss."""
+    rng = np.random.default_rng(2)
+    starts = rng.uniform(-0.15, 0.15, size=(24, 3))
+    starts[:4] *= 0.1  # from inside
+    ends = -starts + rng.normal(scale=0.02, size=starts.shape)
+    ends[-6:] = starts[-6:] + 0.3 * np.sign(starts[-6:])  # away from the body: misses
+    t = np.linspace(0.0, 1.0, 41)[None, :, None]
+    paths = starts[:, None] + t * (ends - starts)[:, None]
+    reach, found = 0.008, 0
+    for path, got in zip(paths, surface.first_within_each(paths, reach), strict=True):
+        d = np.array([surface.signed_distance(x) for x in path])
+        within = np.flatnonzero(d <= reach)
+        if not len(within):
+            assert got is None
+            continue
+        found += 1
+        assert got is not None and got[0] == within[0]
+        assert got[1] == pytest.approx(d[within[0]], abs=1e-12)
+    assert 4 < found < len(paths)
 
 
 def test_screening_ranks_as_the_exact_error() -> None:

@@ -254,3 +254,6 @@ def test_first_within_equals_the_point_by_point_distances(
             assert got is not None and got[0] == within[0]
             assert got[1] == pytest.approx(d[within[0]], abs=1e-12)
     assert hits > 60  # of 240: many paths reach the body
+    paths = np.array(_paths(surface.bounding_radius, 11))
+    each = list(surface.first_within_each(paths, 0.006))
+    assert each == [surface.first_within(path, 0.006) for path in paths]

@@ -13,6 +13,7 @@ switch, so its derivatives along the surface are well defined.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -180,6 +181,18 @@ class Surface(ABC):
         d = self.signed_distances(path)
         hits = np.flatnonzero(d <= reach)
         return None if not len(hits) else (int(hits[0]), float(d[hits[0]]))
+
+    def first_within_each(self, paths: Array, reach: float) -> Iterator[tuple[int, float] | None]:
+        """``first_within`` of each path of ``paths`` (S, N, 3), in order, lazily: a caller
+        that stops at the first path it accepts asks no more. A shape whose distances are
+        cheap in bulk takes every path's at once (this default: one pass, not S); a mesh
+        queries path by path (``MeshSurface``)."""
+        S, N = paths.shape[:2]
+        d = self.signed_distances(paths.reshape(-1, 3)).reshape(S, N)
+        within = d <= reach
+        for s in range(S):
+            hits = np.flatnonzero(within[s])
+            yield None if not len(hits) else (int(hits[0]), float(d[s, hits[0]]))
 
     def to_object(self, x_world: ArrayLike) -> Array:
         return transform_point(self._pose_inv, x_world)

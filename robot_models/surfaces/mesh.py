@@ -25,6 +25,8 @@ exact for closed meshes, also for several overlapping closed bodies in one file.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import coal
 import numpy as np
 from numpy.typing import ArrayLike
@@ -212,6 +214,11 @@ class MeshSurface(Surface):
             i += 1 + (int(np.argmax(ahead)) if ahead.any() else len(ahead))
             last = (x, u, outside)
         return None
+
+    def first_within_each(self, paths: Array, reach: float) -> Iterator[tuple[int, float] | None]:
+        """Path by path (``first_within``): a mesh's distances are not cheap in bulk."""
+        for path in paths:
+            yield self.first_within(path, reach)
 
     def smooth_normal(self, p: Array, face: int) -> tuple[Array, Array]:
         """The Phong normal n at the face point p and dn/dp (3, 3) within the face."""

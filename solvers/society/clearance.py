@@ -171,9 +171,9 @@ class HandClearance:
         c, r = self._centres[ks], self._radii[ks]
         gaps = M[:, :3, :3] @ c[:, :, None]
         gaps = gaps[:, :, 0] + M[:, :3, 3] - centre
-        bounds = np.sqrt(np.einsum("ij,ij->i", gaps, gaps)) - r - radius
-        least = np.inf
-        for i in np.argsort(bounds, kind="stable"):
+        b = np.sqrt(np.einsum("ij,ij->i", gaps, gaps)) - r - radius
+        bounds, least = b.tolist(), np.inf
+        for i in np.argsort(b, kind="stable").tolist():  # Python scalars: a short loop
             if bounds[i] >= least or least <= floor:
                 break
             least = min(least, self._distance(ks[i], M[i], surface, shape, T_obj))

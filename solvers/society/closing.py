@@ -120,10 +120,12 @@ def closing_touches(
     T_object = surface.pose
     touches = []
     for sense in sweeps or closing_sweeps(hand, finger):
-        for Q, palm_tips, palm_R in sense:
-            # The sweep's first fingertip touch (object frame).
-            tips = (palm_tips @ R.T + p - T_object[:3, 3]) @ T_object[:3, :3]
-            hit = surface.first_within(tips, f.tip_radius)
+        # Every sweep's fingertips in the object frame at once, then each sweep's first touch.
+        palm = np.stack([palm_tips for _, palm_tips, _ in sense])
+        tips_all = (palm.reshape(-1, 3) @ R.T + p - T_object[:3, 3]) @ T_object[:3, :3]
+        tips_all = tips_all.reshape(palm.shape)
+        hits = surface.first_within_each(tips_all, f.tip_radius)
+        for (Q, palm_tips, palm_R), tips, hit in zip(sense, tips_all, hits, strict=True):
             if hit is not None and hit[0] > 0:  # a sweep that starts inside is no opening
                 k = hit[0]
                 if clearance is not None:

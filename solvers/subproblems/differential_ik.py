@@ -14,6 +14,7 @@ only when that does not settle.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -31,6 +32,12 @@ if TYPE_CHECKING:
     import cvxpy as cp
 else:  # imported on first use (solvers/programs/lazy.py)
     from solvers.programs.lazy import cvxpy as cp
+
+
+def _norm(x: Array) -> float:
+    """||x|| of a vector, as ``np.linalg.norm`` computes it (sqrt of x.x), without its
+    dispatch: the IK loop takes two per iteration."""
+    return math.sqrt(float(x.dot(x)))
 
 
 def box_qp(
@@ -121,6 +128,8 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
 
     def __init__(self, dof: int, task_dim: int, options: SolverOptions | None = None) -> None:
         self.dof, self.task_dim = dof, task_dim
+        self._eye = np.eye(dof)
+        self._eye.setflags(write=False)
         super().__init__(options or SolverOptions(solver="osqp"))
 
     def validate(
@@ -170,31 +179,29 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
     def solve_direct(self, data: IKStepData) -> IKStepResult:
         J, e, q, pref = data.J, data.e, data.q, data.pref
         W = data.weight
+        H = J.T @ J + (data.damping + W) * self._eye
+        c = J.T @ e + (W * pref if pref is not None else 0.0)
+        lo = np.maximum(data.lower - q, -data.max_step)
+        hi = np.minimum(data.upper - q, data.max_step)
         if data.closed_form:
-            H = J.T @ J + (data.damping + W) * np.eye(self.dof)
-            dq = np.linalg.solve(H, J.T @ e + (W * pref if pref is not None else 0.0))
-            if np.all(dq >= np.maximum(data.lower - q, -data.max_step)) and np.all(
-                dq <= np.minimum(data.upper - q, data.max_step)
-            ):
+            dq = np.linalg.solve(H, c)
+            if (dq >= lo).all() and (dq <= hi).all():
                 return IKStepResult(
                     np.asarray(dq, dtype=np.float64),
                     np.zeros(self.dof),
                     SolveInfo(SolveStatus.OPTIMAL, "closed-form"),
                     data,
                 )
-            lo = np.maximum(data.lower - q, -data.max_step)
-            hi = np.minimum(data.upper - q, data.max_step)
-            c = J.T @ e + (W * pref if pref is not None else 0.0)
             exact = box_qp(H, c, lo, hi)
             if exact is not None:
                 x, y = exact
                 return IKStepResult(x, y, SolveInfo(SolveStatus.OPTIMAL, "active-set"), data)
         prog = self.program
         qp = prog.program
-        qp.set_p(prog.P, 2 * (J.T @ J + (data.damping + W) * np.eye(self.dof)))
-        qp.q[:] = -2 * (J.T @ e + (W * pref if pref is not None else 0.0))
-        qp.l[:] = np.maximum(data.lower - q, -data.max_step)
-        qp.u[:] = np.minimum(data.upper - q, data.max_step)
+        qp.set_p(prog.P, 2 * H)
+        qp.q[:] = -2 * c
+        qp.l[:] = lo
+        qp.u[:] = hi
         sol = qp.solve(self.options)
         return IKStepResult(sol.x, sol.y, sol.info, data)
 
@@ -261,9 +268,9 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
         it = 0
         for it in range(1, max_iterations + 1):
             pref = preference(q, J) if preference is not None and it <= pref_iterations else None
-            if pref is not None and np.linalg.norm(pref) < 1e-9:
+            if pref is not None and _norm(pref) < 1e-9:
                 pref = None
-            if np.linalg.norm(e) <= tol and pref is None:
+            if _norm(e) <= tol and pref is None:
                 break
             sol = self.step(J, e, q, lower, upper, max_step, damping, pref, pref_weight)
             info = sol.info
@@ -272,6 +279,6 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
             dq = sol.x
             q = np.clip(q + dq, lower, upper)
             e, J = evaluate(q)
-            if pref is None and np.linalg.norm(dq) < 1e-12:
+            if pref is None and _norm(dq) < 1e-12:
                 break  # stalled: a joint limit or a singularity holds the tip off target
         return q, e, it, info
