@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import importlib
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
@@ -61,6 +62,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         for name, entry in arm_entries().items():
             if entry.available:
                 load_arm(name)
+        # The library imports osqp on its first OSQP solve (solvers/programs/lazy.py): here
+        # at start-up instead, not inside a request (the arm IK's fallback runs in-process).
+        importlib.import_module("osqp")
         app.state.settings = settings
         app.state.store = store
         app.state.runner = JobRunner(store, settings)

@@ -54,7 +54,8 @@ class JobRunner:
 
     def __post_init__(self) -> None:
         self._ctx = mp.get_context("forkserver")
-        self._ctx.set_forkserver_preload(["service.worker", "service.planning"])
+        # osqp is imported lazily by the library; preloaded, no worker imports it mid-plan.
+        self._ctx.set_forkserver_preload(["service.worker", "service.planning", "osqp"])
         self.workspaces = Workspaces(self.settings, self._ctx)
         self._pool = WorkerPool(
             self._ctx,

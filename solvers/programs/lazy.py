@@ -1,5 +1,8 @@
-"""cvxpy, imported on its first use: the direct solver paths never touch it, and importing
-it costs a process about 0.3 s of its start (``grasp-society plan``, every plan worker)."""
+"""cvxpy and osqp, imported on their first use: the direct solver paths never touch cvxpy,
+and osqp only when a QP is solved by OSQP (asked for, or as a fallback). Importing cvxpy
+costs a process about 0.3 s of its start (``grasp-society plan``, every plan worker), osqp
+(jinja2 with it) about 50 ms. The server imports osqp at start-up and its fork server
+preloads it, so that no first import falls inside a request."""
 
 from __future__ import annotations
 
@@ -17,3 +20,4 @@ class LazyModule(ModuleType):
 
 
 cvxpy = LazyModule("cvxpy")
+osqp = LazyModule("osqp")

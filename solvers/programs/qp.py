@@ -6,15 +6,20 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import osqp
 from numpy.typing import NDArray
 
 from robot_models.arrays import Array
 from solvers.programs.conic import ConicProgram
 from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
 from solvers.programs.template import BlockProgram
+
+if TYPE_CHECKING:
+    import osqp
+else:  # imported on first use (solvers/programs/lazy.py)
+    from solvers.programs.lazy import osqp
 
 _OSQP_STATUS = {
     1: SolveStatus.OPTIMAL,
