@@ -54,8 +54,9 @@ class JobRunner:
 
     def __post_init__(self) -> None:
         self._ctx = mp.get_context("forkserver")
-        # osqp is imported lazily by the library; preloaded, no worker imports it mid-plan.
-        self._ctx.set_forkserver_preload(["service.worker", "service.planning", "osqp"])
+        # The library imports osqp and cvxpy lazily (solvers/programs/lazy.py): preloaded,
+        # no worker imports them mid-plan (cvxpy, the task error's fallback, takes 0.4 s).
+        self._ctx.set_forkserver_preload(["service.worker", "service.planning", "osqp", "cvxpy"])
         self.workspaces = Workspaces(self.settings, self._ctx)
         self._pool = WorkerPool(
             self._ctx,
