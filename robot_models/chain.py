@@ -177,7 +177,7 @@ class KinematicChain:
         J = np.zeros((N, 6, self.dof))
         for k, jt in enumerate(self.joints):
             if jt.revolute:
-                J[:, :3, k] = np.cross(axes[k], p_tip - origins[k])
+                J[:, :3, k] = _cross_rows(axes[k], p_tip - origins[k])
                 J[:, 3:, k] = axes[k]
             else:
                 J[:, :3, k] = axes[k]
@@ -202,6 +202,16 @@ class KinematicChain:
             else:
                 p = p + (R @ jt.axis) * Q[:, k, None]
         return np.asarray(p + R @ self._F_tip[:3, 3])
+
+
+def _cross_rows(a: Array, b: Array) -> Array:
+    """Row-wise a x b of (N, 3) arrays: np.cross's own products and differences, without
+    its argument handling (most of its cost on a few rows)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def _rodrigues(axis: Array, angles: Array) -> Array:
