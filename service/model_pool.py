@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import multiprocessing as mp
+import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -20,9 +21,16 @@ from service.problems import ProblemError
 R = TypeVar("R")
 
 
-def _start(uploads_dir: str) -> None:
-    from robot_models.registry import add_spec_dir
+def _start(uploads_dir: str, server_pid: int) -> None:
+    """A pool process's start: the uploads' specs registered, and the same orphan guard as a
+    plan worker's. Without it a server killed with -9 left its model processes, and with
+    them the fork server they keep alive, running for good."""
+    import threading
 
+    from robot_models.registry import add_spec_dir
+    from service.worker import _watch
+
+    threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
     add_spec_dir(Path(uploads_dir))
 
 
@@ -49,7 +57,7 @@ class ModelPool:
             self._processes,
             mp_context=mp.get_context("forkserver"),
             initializer=_start,
-            initargs=(self._uploads,),
+            initargs=(self._uploads, os.getpid()),
         )
 
     async def run(self, fn: Callable[..., R], *args: Any) -> R:

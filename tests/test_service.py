@@ -345,6 +345,63 @@ def _safe(fn, pid: int) -> int:
         return -1
 
 
+def _descendants(pid: int) -> set[int]:
+    """Every live process under ``pid`` (children, grandchildren, ...)."""
+    import os
+
+    def ppid(p: int) -> int:
+        with open(f"/proc/{p}/stat") as fh:
+            return int(fh.read().rsplit(")", 1)[1].split()[1])
+
+    parent = {p: _safe(ppid, p) for p in (int(x) for x in os.listdir("/proc") if x.isdigit())}
+    out, frontier = set(), {pid}
+    while frontier:
+        frontier = {p for p, q in parent.items() if q in frontier} - out
+        out |= frontier
+    return out
+
+
+def test_kill_9_of_the_server_leaves_no_process_behind(tmp_path, workspace_cache) -> None:
+    """After a plan, its figure and its packets (plan workers, model processes, the fork
+    server and the resource tracker all started), kill -9 of the server: every process it
+    started exits within 5 s. The model processes used to stay, and the fork server with
+    them (each holds the fork server's liveness pipe)."""
+    import os
+    import signal
+
+    cache, params = workspace_cache
+    s = Server(tmp_path / "db.sqlite3", cache, params.samples).start()
+    try:
+        r = httpx.post(s.url + "/v1/plans", json=body("fig4_two_sites"), timeout=120)
+        assert r.status_code == 201
+        plan = s.url + "/v1/plans/" + r.json()["id"]
+        assert httpx.get(plan + "/figure.png", timeout=120).status_code == 200
+        assert httpx.get(plan + "/commands", timeout=120).status_code == 200
+        assert s.proc is not None
+        started = _descendants(s.proc.pid)
+        assert len(started) >= 4  # fork server, resource tracker, a worker, a model process
+        os.kill(s.proc.pid, signal.SIGKILL)
+        s.proc.wait(timeout=30)
+        s.proc = None
+        for _ in range(100):
+            left = {p for p in started if _alive(p)}
+            if not left:
+                break
+            time.sleep(0.05)
+        assert not left, f"processes left running: {sorted(left)}"
+    finally:
+        s.stop()
+
+
+def _alive(pid: int) -> bool:
+    """Whether the process runs (not gone, not a zombie waiting for its parent)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 def test_a_dying_worker_fails_its_job_and_the_pool_survives(tmp_path, workspace_cache) -> None:
     import os
     import signal
