@@ -28,9 +28,9 @@ def _start(uploads_dir: str, server_pid: int) -> None:
     import threading
 
     from robot_models.registry import add_spec_dir
-    from service.worker import _watch
+    from service.worker import exit_when_gone
 
-    threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
+    threading.Thread(target=exit_when_gone, args=(server_pid,), daemon=True).start()
     add_spec_dir(Path(uploads_dir))
 
 

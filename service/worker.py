@@ -46,7 +46,7 @@ def failed(exc: BaseException) -> Failed:
     return Failed(kind, text[:MAX_DETAIL])
 
 
-def _watch(server_pid: int) -> None:
+def exit_when_gone(server_pid: int) -> None:
     """Exit at once when the server is gone (killed with -9, say): no orphan keeps planning."""
     while True:
         time.sleep(0.2)
@@ -63,7 +63,7 @@ def serve(conn: Connection, task: Callable[..., None], server_pid: int, uploads_
     server is gone. Hands uploaded (or removed) since the last task are rescanned first."""
     from robot_models.registry import add_spec_dir, refresh
 
-    threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
+    threading.Thread(target=exit_when_gone, args=(server_pid,), daemon=True).start()
     uploads = Path(uploads_dir)
     add_spec_dir(uploads)
     seen = _stamp(uploads)
@@ -99,7 +99,7 @@ def plan_worker(
 ) -> None:
     """Plan the request (already checked by the route) and send Planned or Failed."""
     if server_pid is not None:
-        threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
+        threading.Thread(target=exit_when_gone, args=(server_pid,), daemon=True).start()
     reply: Planned | Failed
     try:
         from pydantic import ValidationError

@@ -26,7 +26,7 @@ from robot_models.workspace import BuildParameters
 from robot_models.workspace.cache import cache_key
 from service.errors import FailureKind, failure_kind
 from service.settings import Settings, uploads_folder
-from service.worker import _watch  # the same orphan guard as a plan worker's
+from service.worker import exit_when_gone  # the same orphan guard as a plan worker's
 from service.worker_task import run_in_worker
 
 log = logging.getLogger(__name__)
@@ -56,7 +56,7 @@ def build_worker(
     uploads_dir: str,
 ) -> None:
     """Load or build one finger's model into the cache; answer Built or (kind, detail)."""
-    threading.Thread(target=_watch, args=(server_pid,), daemon=True).start()
+    threading.Thread(target=exit_when_gone, args=(server_pid,), daemon=True).start()
     reply: Built | tuple[FailureKind, str]
     try:
         from robot_models.registry import add_spec_dir

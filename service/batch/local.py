@@ -27,10 +27,10 @@ START_TIMEOUT_S = 300.0  # a worker that cannot import and start in this long is
 def _worker(conn: Connection, config: RunnerConfig, parent_pid: int, name: str) -> None:
     """A worker's life: warm up, say ready, then plan (plan_id, request_json) until told to
     stop (None) or the parent is gone."""
-    from service.worker import _watch  # exits at once when the batch process is killed
+    from service.worker import exit_when_gone  # exits at once when the batch process is killed
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch process's to handle
-    threading.Thread(target=_watch, args=(parent_pid,), daemon=True).start()
+    threading.Thread(target=exit_when_gone, args=(parent_pid,), daemon=True).start()
     runner = PlanRunner(config, name)
     conn.send(READY)
     while True:
