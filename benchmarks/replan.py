@@ -2,13 +2,18 @@
 by default, a random direction each time), and each new request is planned twice, from
 scratch and from the last plan (its hand pose and contact sites carried with the object,
 as the request's ``initial.hand_pose`` and ``initial.contacts``: what a client that tracks
-the object would send). Both are timed in one process, warm, one thread.
+the object would send, read off the served plan). Both are planned as the service plans
+(``service.planning.plan_grasp``: the plan and its hand packets), timed in one process,
+warm, one thread; with ``--simulate`` each plan is also executed in physics (the Actuation
+agent's default protocol, as ``benchmarks/holds.py``) and held strictly or not.
 
-    python benchmarks/replan.py [--moves 8] [--step-mm 3] [--step-deg 1]
-        [--examples fig7_four_fingers,...] [--json OUT]
+    python benchmarks/replan.py [--moves 8] [--step-mm 3] [--step-deg 1] [--simulate]
+        [--examples fig7_four_fingers,...] [--suite-every K] [--json OUT]
 
-From scratch, the planner searches its starts (the closing search, the screening) as for
-any request; from the last plan it starts at the carried sites and only iterates.
+``--suite-every K`` adds every K-th request of the grasp suite (seed 0: masses, so the
+pushes are sized). From scratch, the planner searches its starts (the closing search, the
+screening) as for any request; from the last plan it starts at the carried sites and only
+iterates.
 """
 
 from __future__ import annotations
@@ -31,13 +36,13 @@ import pinocchio as pin  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from benchmarks.grasps import suite  # noqa: E402
 from robot_models.arrays import Array  # noqa: E402
-from schemas.plan import PlanRequest  # noqa: E402
+from schemas.plan import Plan, PlanRequest  # noqa: E402
 from service.examples import examples_dir  # noqa: E402
-from service.planning import plan_problem  # noqa: E402
+from service.planning import PlannedGrasp, plan_grasp, plan_id  # noqa: E402
 from service.settings import get_settings  # noqa: E402
-from solvers.society.conditioning_agent import plan  # noqa: E402
-from solvers.society.plan import GraspPlan  # noqa: E402
+from service.simulation import run_simulation  # noqa: E402
 
 EXAMPLES = ("fig7_four_fingers", "fig7_three_fingers", "allegro_sphere")
 
@@ -88,72 +93,98 @@ def from_plan(doc: dict, T_world_palm: Array, sites: dict[str, Array], D: Array)
     return out
 
 
-def plan_sites(result: GraspPlan) -> dict[str, Array]:
-    """Each finger's site of a plan, world frame [m]."""
-    P = result.state.surface.pose
-    return {s.finger: P[:3, :3] @ s.point.position + P[:3, 3] for s in result.state.sites}
+def plan_start(plan: Plan) -> tuple[Array, dict[str, Array]]:
+    """A served plan's hand pose T_world_palm and each finger's site (world frame [m])."""
+    if plan.hand_pose is None:
+        raise SystemExit(f"plan {plan.id}: a re-plan from the last plan needs a hand")
+    T = np.asarray(plan.hand_pose.matrix, float).reshape(4, 4)
+    return T, {c.finger: np.asarray(c.position, float) for c in plan.contacts if c.finger}
 
 
-def _timed(doc: dict) -> tuple[GraspPlan, float]:
-    problem = plan_problem(PlanRequest.model_validate(doc), get_settings().cache_dir)
+def _timed(doc: dict) -> tuple[PlanRequest, PlannedGrasp, float]:
+    req = PlanRequest.model_validate(doc)
     t0 = time.perf_counter()
-    result = plan(problem)
-    return result, time.perf_counter() - t0
+    planned = plan_grasp(req, plan_id(req.model_dump_json()), get_settings().cache_dir)
+    return req, planned, time.perf_counter() - t0
 
 
-def chain(name: str, moves: int, step_m: float, step_deg: float, seed: int) -> list[dict]:
-    """One example's chain of moves: per move, the plan from scratch and from the last."""
-    doc = json.loads((examples_dir() / f"{name}.json").read_text())
-    last, _ = _timed(doc)  # the first plan (untimed: it also warms the process)
+def _held(req: PlanRequest, planned: PlannedGrasp, simulate: bool) -> bool | None:
+    if not simulate:
+        return None
+    return bool(run_simulation(req, planned.plan, planned.hand_commands).held_all)
+
+
+def chain(
+    name: str, doc: dict, moves: int, step_m: float, step_deg: float, seed: int, simulate: bool
+) -> list[dict]:
+    """One request's chain of moves: per move, the plan from scratch and from the last."""
+    _, last, _ = _timed(doc)  # the first plan (untimed: it also warms the process)
     rng = np.random.default_rng(seed)
     rows = []
     for k in range(moves):
         doc, D = moved(doc, rng, step_m, step_deg)
-        scratch, t_scratch = _timed(doc)
-        if last.state.T_world_palm is None:
-            raise SystemExit(f"{name}: a re-plan from the last plan needs a hand")
-        warm, t_warm = _timed(from_plan(doc, last.state.T_world_palm, plan_sites(last), D))
+        req, scratch, t_scratch = _timed(doc)
+        T, sites = plan_start(last.plan)
+        req_w, warm, t_warm = _timed(from_plan(doc, T, sites, D))
         rows.append(
             {
                 "example": name,
                 "move": k,
                 "scratch_ms": 1e3 * t_scratch,
-                "scratch_status": scratch.status,
-                "scratch_error": scratch.evaluation.error.error,
+                "scratch_status": scratch.plan.status,
+                "scratch_error": scratch.plan.metrics.task_error,
+                "scratch_held": _held(req, scratch, simulate),
                 "warm_ms": 1e3 * t_warm,
-                "warm_status": warm.status,
-                "warm_error": warm.evaluation.error.error,
-                "warm_iterations": warm.iterations,
+                "warm_status": warm.plan.status,
+                "warm_error": warm.plan.metrics.task_error,
+                "warm_held": _held(req_w, warm, simulate),
+                "warm_iterations": warm.plan.iterations,
             }
         )
         last = warm
     return rows
 
 
+def _err(x: float | None) -> float:
+    return float("nan") if x is None else x
+
+
 def markdown(rows: list[dict]) -> str:
+    simulated = any(r["scratch_held"] is not None for r in rows)
     out = [
-        "| example | moves | from scratch, median [ms] | from the last plan, median [ms] "
+        "| request | moves | from scratch, median [ms] | from the last plan, median [ms] "
         "| scratch / last | met (scratch, last) | task error, median (scratch, last) "
-        "| iterations from the last plan, median |",
-        "|---|---:|---:|---:|---:|---|---|---:|",
+        "| iterations from the last plan, median |"
+        + (" held (scratch, last) |" if simulated else ""),
+        "|---|---:|---:|---:|---:|---|---|---:|" + ("---|" if simulated else ""),
     ]
     for name in dict.fromkeys(r["example"] for r in rows):
         rs = [r for r in rows if r["example"] == name]
         s = statistics.median(r["scratch_ms"] for r in rs)
         w = statistics.median(r["warm_ms"] for r in rs)
-        met = (
-            sum(r["scratch_status"] == "met" for r in rs),
-            sum(r["warm_status"] == "met" for r in rs),
-        )
-        err = (
-            statistics.median(r["scratch_error"] for r in rs),
-            statistics.median(r["warm_error"] for r in rs),
-        )
+        met = [sum(r[f"{v}_status"] == "met" for r in rs) for v in ("scratch", "warm")]
+        err = [statistics.median(_err(r[f"{v}_error"]) for r in rs) for v in ("scratch", "warm")]
         its = statistics.median(r["warm_iterations"] for r in rs)
-        out.append(
+        line = (
             f"| {name} | {len(rs)} | {s:.0f} | {w:.0f} | {s / w:.2f} | {met[0]}, {met[1]} "
             f"| {err[0]:.3g}, {err[1]:.3g} | {its:g} |"
         )
+        if simulated:
+            held = [sum(bool(r[f"{v}_held"]) for r in rs) for v in ("scratch", "warm")]
+            line += f" {held[0]}, {held[1]} |"
+        out.append(line)
+    if len(out) > 3:
+        totals = [sum(r[f"{v}_status"] == "met" for r in rows) for v in ("scratch", "warm")]
+        s_all = statistics.median(r["scratch_ms"] for r in rows)
+        w_all = statistics.median(r["warm_ms"] for r in rows)
+        line = (
+            f"| all | {len(rows)} | {s_all:.0f} | {w_all:.0f} | {s_all / w_all:.2f} "
+            f"| {totals[0]}, {totals[1]} | | |"
+        )
+        if simulated:
+            held = [sum(bool(r[f"{v}_held"]) for r in rows) for v in ("scratch", "warm")]
+            line += f" {held[0]}, {held[1]} |"
+        out.append(line)
     return "\n".join(out)
 
 
@@ -164,12 +195,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--step-deg", type=float, default=1.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--examples", default=",".join(EXAMPLES))
+    ap.add_argument("--suite-every", type=int, default=0, help="also every K-th suite request")
+    ap.add_argument("--simulate", action="store_true", help="execute every plan in physics")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    docs = [
+        (n, json.loads((examples_dir() / f"{n}.json").read_text()))
+        for n in args.examples.split(",")
+        if n
+    ]
+    if args.suite_every > 0:
+        docs += [(n, json.loads(r.model_dump_json())) for n, r in suite(0)[:: args.suite_every]]
     rows: list[dict] = []
-    for name in args.examples.split(","):
-        rows += chain(name, args.moves, args.step_mm / 1e3, args.step_deg, args.seed)
-    print(f"{args.moves} moves of {args.step_mm:g} mm and {args.step_deg:g} deg per example\n")
+    for name, doc in docs:
+        rows += chain(
+            name, doc, args.moves, args.step_mm / 1e3, args.step_deg, args.seed, args.simulate
+        )
+    print(f"{args.moves} moves of {args.step_mm:g} mm and {args.step_deg:g} deg per request\n")
     print(markdown(rows))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))
