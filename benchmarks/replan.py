@@ -149,7 +149,25 @@ def _err(x: float | None) -> float:
     return float("nan") if x is None else x
 
 
+def _line(label: str, rs: list[dict], simulated: bool) -> str:
+    """One table row: the medians and counts over the rows ``rs``."""
+    s = statistics.median(r["scratch_ms"] for r in rs)
+    w = statistics.median(r["warm_ms"] for r in rs)
+    met = [sum(r[f"{v}_status"] == "met" for r in rs) for v in ("scratch", "warm")]
+    err = [statistics.median(_err(r[f"{v}_error"]) for r in rs) for v in ("scratch", "warm")]
+    its = statistics.median(r["warm_iterations"] for r in rs)
+    line = (
+        f"| {label} | {len(rs)} | {s:.0f} | {w:.0f} | {s / w:.2f} | {met[0]}, {met[1]} "
+        f"| {err[0]:.3g}, {err[1]:.3g} | {its:g} |"
+    )
+    if simulated:
+        held = [sum(bool(r[f"{v}_held"]) for r in rs) for v in ("scratch", "warm")]
+        line += f" {held[0]}, {held[1]} |"
+    return line
+
+
 def markdown(rows: list[dict]) -> str:
+    """Per request, then over all of them when there are several."""
     simulated = any(r["scratch_held"] is not None for r in rows)
     out = [
         "| request | moves | from scratch, median [ms] | from the last plan, median [ms] "
@@ -158,33 +176,10 @@ def markdown(rows: list[dict]) -> str:
         + (" held (scratch, last) |" if simulated else ""),
         "|---|---:|---:|---:|---:|---|---|---:|" + ("---|" if simulated else ""),
     ]
-    for name in dict.fromkeys(r["example"] for r in rows):
-        rs = [r for r in rows if r["example"] == name]
-        s = statistics.median(r["scratch_ms"] for r in rs)
-        w = statistics.median(r["warm_ms"] for r in rs)
-        met = [sum(r[f"{v}_status"] == "met" for r in rs) for v in ("scratch", "warm")]
-        err = [statistics.median(_err(r[f"{v}_error"]) for r in rs) for v in ("scratch", "warm")]
-        its = statistics.median(r["warm_iterations"] for r in rs)
-        line = (
-            f"| {name} | {len(rs)} | {s:.0f} | {w:.0f} | {s / w:.2f} | {met[0]}, {met[1]} "
-            f"| {err[0]:.3g}, {err[1]:.3g} | {its:g} |"
-        )
-        if simulated:
-            held = [sum(bool(r[f"{v}_held"]) for r in rs) for v in ("scratch", "warm")]
-            line += f" {held[0]}, {held[1]} |"
-        out.append(line)
-    if len(out) > 3:
-        totals = [sum(r[f"{v}_status"] == "met" for r in rows) for v in ("scratch", "warm")]
-        s_all = statistics.median(r["scratch_ms"] for r in rows)
-        w_all = statistics.median(r["warm_ms"] for r in rows)
-        line = (
-            f"| all | {len(rows)} | {s_all:.0f} | {w_all:.0f} | {s_all / w_all:.2f} "
-            f"| {totals[0]}, {totals[1]} | | |"
-        )
-        if simulated:
-            held = [sum(bool(r[f"{v}_held"]) for r in rows) for v in ("scratch", "warm")]
-            line += f" {held[0]}, {held[1]} |"
-        out.append(line)
+    names = list(dict.fromkeys(r["example"] for r in rows))
+    out += [_line(n, [r for r in rows if r["example"] == n], simulated) for n in names]
+    if len(names) > 1:
+        out.append(_line("all", rows, simulated))
     return "\n".join(out)
 
 

@@ -75,3 +75,21 @@ def no_client_gc() -> Iterator[None]:
     finally:
         if enabled:
             gc.enable()
+
+
+def touches_first_where_distances_say(
+    surface, path: np.ndarray, reach: float, got: tuple[int, float] | None
+) -> bool:
+    """Assert that ``got`` (a ``first_within`` answer for ``path``) is the first point of the
+    path whose ``signed_distance``, taken point by point, is at most ``reach``, at that
+    distance (1e-12), or None when no point is; return whether the path touches."""
+    import pytest
+
+    d = np.array([surface.signed_distance(x) for x in path])
+    within = np.flatnonzero(d <= reach)
+    if not len(within):
+        assert got is None
+        return False
+    assert got is not None and got[0] == within[0]
+    assert got[1] == pytest.approx(d[within[0]], abs=1e-12)
+    return True

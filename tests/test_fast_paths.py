@@ -16,6 +16,7 @@ from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolverOptions
 from solvers.programs.template import SparseTemplate
 from solvers.subproblems.differential_ik import DifferentialIK, box_qp
+from tests.helpers import touches_first_where_distances_say
 
 
 def _clarabel_box_qp(H: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -125,14 +126,7 @@ def test_every_paths_first_touch_at_once_is_each_paths_own(surface) -> None:
     paths = starts[:, None] + t * (ends - starts)[:, None]
     reach, found = 0.008, 0
     for path, got in zip(paths, surface.first_within_each(paths, reach), strict=True):
-        d = np.array([surface.signed_distance(x) for x in path])
-        within = np.flatnonzero(d <= reach)
-        if not len(within):
-            assert got is None
-            continue
-        found += 1
-        assert got is not None and got[0] == within[0]
-        assert got[1] == pytest.approx(d[within[0]], abs=1e-12)
+        found += touches_first_where_distances_say(surface, path, reach, got)
     assert 4 < found < len(paths)
 
 

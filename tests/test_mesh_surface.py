@@ -13,6 +13,7 @@ from robot_models.surfaces import Cylinder, Sphere
 from robot_models.surfaces.base import tangent_frame
 from robot_models.surfaces.mesh import MeshSurface
 from robot_models.surfaces.mesh_normals import tangent_rates
+from tests.helpers import touches_first_where_distances_say
 
 R = 0.05  # [m]
 
@@ -244,15 +245,8 @@ def test_first_within_equals_the_point_by_point_distances(
     hits = 0
     for reach in (0.0, 0.006, 0.012):
         for path in _paths(surface.bounding_radius, 11):
-            d = np.array([surface.signed_distance(x) for x in path])
-            within = np.flatnonzero(d <= reach)
             got = surface.first_within(path, reach)
-            if not len(within):
-                assert got is None
-                continue
-            hits += 1
-            assert got is not None and got[0] == within[0]
-            assert got[1] == pytest.approx(d[within[0]], abs=1e-12)
+            hits += touches_first_where_distances_say(surface, path, reach, got)
     assert hits > 60  # of 240: many paths reach the body
     paths = np.array(_paths(surface.bounding_radius, 11))
     each = list(surface.first_within_each(paths, 0.006))
