@@ -63,7 +63,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             if entry.available:
                 load_arm(name)
         # The library imports osqp on its first OSQP solve (solvers/programs/lazy.py): here
-        # at start-up instead, not inside a request (the arm IK's fallback runs in-process).
+        # at start-up instead, so that no request in this process pays that first import.
         importlib.import_module("osqp")
         app.state.settings = settings
         app.state.store = store
