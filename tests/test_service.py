@@ -325,17 +325,18 @@ def test_kill_9_during_a_job_leaves_no_job_stuck(tmp_path, workspace_cache) -> N
         s.stop()
 
 
+def _ppid(pid: int) -> int:
+    with open(f"/proc/{pid}/stat") as fh:
+        return int(fh.read().rsplit(")", 1)[1].split()[1])
+
+
 def _workers_of(server_pid: int) -> list[int]:
     """Plan worker processes: forked by the server's forkserver (grandchildren)."""
     import os
 
-    def ppid(pid: int) -> int:
-        with open(f"/proc/{pid}/stat") as fh:
-            return int(fh.read().rsplit(")", 1)[1].split()[1])
-
     pids = [int(p) for p in os.listdir("/proc") if p.isdigit()]
-    children = {p for p in pids if _safe(ppid, p) == server_pid}
-    return [p for p in pids if _safe(ppid, p) in children]
+    children = {p for p in pids if _safe(_ppid, p) == server_pid}
+    return [p for p in pids if _safe(_ppid, p) in children]
 
 
 def _safe(fn, pid: int) -> int:
@@ -349,11 +350,7 @@ def _descendants(pid: int) -> set[int]:
     """Every live process under ``pid`` (children, grandchildren, ...)."""
     import os
 
-    def ppid(p: int) -> int:
-        with open(f"/proc/{p}/stat") as fh:
-            return int(fh.read().rsplit(")", 1)[1].split()[1])
-
-    parent = {p: _safe(ppid, p) for p in (int(x) for x in os.listdir("/proc") if x.isdigit())}
+    parent = {p: _safe(_ppid, p) for p in (int(x) for x in os.listdir("/proc") if x.isdigit())}
     out, frontier = set(), {pid}
     while frontier:
         frontier = {p for p, q in parent.items() if q in frontier} - out
