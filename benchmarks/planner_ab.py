@@ -11,7 +11,11 @@ plan time [ms] and [units], the solves, the share of time outside the solvers, t
 and task error, and the ratios base / gradient and virtual / gradient.
 
     python benchmarks/planner_ab.py [--baseline REF] [--rounds 3] [--repeat 3]
-        [--examples fig7_four_fingers,...] [--json OUT]
+        [--examples fig7_four_fingers,...] [--suite K] [--no-virtual] [--json OUT]
+
+``--suite K`` adds every K-th request of the grasp suite (``benchmarks/grasps.py``, seed 0),
+written once by this tree so both variants plan the same requests; ``--no-virtual`` times
+only ``base`` and ``gradient``.
 """
 
 from __future__ import annotations
@@ -58,7 +62,9 @@ def worker(examples: list[str], repeat: int, method: str | None) -> None:
 
     unit = unit_solve_ms()
     for name in examples:
-        req = PlanRequest.model_validate_json((examples_dir() / f"{name}.json").read_text())
+        path = Path(name) if name.endswith(".json") else examples_dir() / f"{name}.json"
+        req = PlanRequest.model_validate_json(path.read_text())
+        name = path.stem
         problem = plan_problem(req, get_settings().cache_dir)
         problem = dataclasses.replace(problem, deadline_s=600.0)
         if method is not None:
@@ -103,6 +109,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--examples", default=",".join(DEFAULT_EXAMPLES))
+    ap.add_argument("--suite", type=int, default=0, help="every K-th grasp-suite request too")
+    ap.add_argument("--no-virtual", action="store_true", help="time base and gradient only")
     ap.add_argument("--json", default=None)
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--method", default=None, help=argparse.SUPPRESS)
@@ -112,12 +120,17 @@ def main() -> None:
         worker(examples, args.repeat, args.method)
         return
     with tempfile.TemporaryDirectory(prefix="planner-ab-") as tmp:
-        base = Path(tmp)
+        base = Path(tmp) / "base"
+        base.mkdir()
+        if args.suite > 0:
+            examples += _suite_files(Path(tmp) / "suite", args.suite)
         archive = subprocess.run(
             ["git", "-C", str(ROOT), "archive", args.baseline], capture_output=True, check=True
         )
         subprocess.run(["tar", "-x", "-C", str(base)], input=archive.stdout, check=True)
         variants = {"base": (base, None), "virtual": (ROOT, "virtual"), "gradient": (ROOT, None)}
+        if args.no_virtual:
+            del variants["virtual"]
         rows: dict[tuple[str, str], list[dict]] = {}
         for _ in range(args.rounds):
             for v, (tree, method) in variants.items():
@@ -133,7 +146,7 @@ def main() -> None:
     )
     print("|---|---|---:|---:|---:|---:|---:|---|---:|:---:|")
     summary = []
-    for name in examples:
+    for name in (Path(e).stem for e in examples):
         med = {}
         for v in variants:
             rs = rows[(name, v)]
@@ -146,26 +159,46 @@ def main() -> None:
                 f"{100 * last['outside_share']:.0f} % | {last['status']} | "
                 f"{last['task_error']:.3g} | {'yes' if last['force_closure'] else 'no'} |"
             )
-        summary.append(
-            (
-                name,
-                med["base"]["wall_ms"] / med["gradient"]["wall_ms"],
-                med["base"]["units"] / med["gradient"]["units"],
-                med["virtual"]["wall_ms"] / med["gradient"]["wall_ms"],
-                med["base"]["wall_ms"] / med["virtual"]["wall_ms"],
-            )
-        )
+        ratios = [
+            med["base"]["wall_ms"] / med["gradient"]["wall_ms"],
+            med["base"]["units"] / med["gradient"]["units"],
+        ]
+        if "virtual" in med:
+            ratios.append(med["virtual"]["wall_ms"] / med["gradient"]["wall_ms"])
+            ratios.append(med["base"]["wall_ms"] / med["virtual"]["wall_ms"])
+        summary.append((name, ratios, med["base"]["wall_ms"], med["gradient"]["wall_ms"]))
+    head = "| example | base / gradient (wall) | base / gradient (units) |"
+    if "virtual" in variants:
+        head += " virtual / gradient (wall): the gradient step | base / virtual (wall): the rest |"
+    print("\n" + head)
+    print("|---" + "|---:" * (head.count("|") - 2) + "|")
+    for name, ratios, _, _ in summary:
+        print(f"| {name} | " + " | ".join(f"{r:.2f}" for r in ratios) + " |")
+    base_total = sum(b for *_, b, _ in summary)
+    tree_total = sum(g for *_, g in summary)
     print(
-        "\n| example | base / gradient (wall) | base / gradient (units) | "
-        "virtual / gradient (wall): the gradient step | base / virtual (wall): the rest |"
+        f"\nsummed medians: base {base_total:.0f} ms, this tree {tree_total:.0f} ms "
+        f"({base_total / tree_total:.2f}x); median of the per-request ratios "
+        f"{statistics.median(r[0] for _, r, _, _ in summary):.2f}"
     )
-    print("|---|---:|---:|---:|---:|")
-    for name, a, b, c, d in summary:
-        print(f"| {name} | {a:.2f} | {b:.2f} | {c:.2f} | {d:.2f} |")
     if args.json:
         Path(args.json).write_text(
             json.dumps({f"{k[0]}/{k[1]}": v for k, v in rows.items()}, indent=2)
         )
+
+
+def _suite_files(folder: Path, every: int) -> list[str]:
+    """Every ``every``-th grasp-suite request (seed 0) as a JSON file in ``folder``."""
+    sys.path.insert(0, str(ROOT))
+    from benchmarks.grasps import suite
+
+    folder.mkdir()
+    out = []
+    for name, req in suite(0)[::every]:
+        path = folder / f"{name}.json"
+        path.write_text(req.model_dump_json())
+        out.append(str(path))
+    return out
 
 
 if __name__ == "__main__":

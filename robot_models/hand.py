@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -22,6 +23,13 @@ from robot_models.mesh_references import localize
 from robot_models.spec import FingerSpec, HandSpec, load_spec, resolve_urdf_path
 from robot_models.urdf import frame_id, load_model, urdf_digest
 
+# How many configurations each finger remembers the kinematics and conditioning of: the
+# planner evaluates a finger again at the joints its IK has just reached (the contact
+# system, the trajectory's record, the next step's reach), and these give the same numbers.
+MEMO_SIZE = 8
+
+_T = TypeVar("_T")
+
 
 def nominal_configuration(model: pin.Model, nominal: Mapping[str, float]) -> Array:
     """Full q: the spec's nominal joints, mid-range for the others (0 where unbounded)."""
@@ -38,6 +46,14 @@ def nominal_configuration(model: pin.Model, nominal: Mapping[str, float]) -> Arr
     return np.asarray(q, dtype=float)
 
 
+def _remember(memo: dict[bytes, _T], key: bytes, value: _T) -> _T:
+    """Store ``value`` under ``key``, forgetting the oldest entry beyond ``MEMO_SIZE``."""
+    if len(memo) >= MEMO_SIZE:
+        del memo[next(iter(memo))]
+    memo[key] = value
+    return value
+
+
 def require_fixed_to_root(model: pin.Model, frame: str, role: str) -> int:
     """Frame id of ``frame``, checked to be rigidly attached to the URDF root."""
     fid = frame_id(model, frame)
@@ -49,7 +65,10 @@ def require_fixed_to_root(model: pin.Model, frame: str, role: str) -> int:
 class Finger:
     """One finger: the chain from the palm to the centre of its fingertip sphere.
 
-    Positions are in palm-frame coordinates [m]; Jacobians are 3 x n [m/rad].
+    Positions are in palm-frame coordinates [m]; Jacobians are 3 x n [m/rad]. The last
+    ``MEMO_SIZE`` configurations' fingertip, Jacobian and conditioning are remembered (one
+    Pinocchio pass gives tip and Jacobian); like its evaluator, a finger is not to be shared
+    between threads.
     """
 
     def __init__(
@@ -58,6 +77,8 @@ class Finger:
         self.spec = spec
         self.chain = chain
         self._eval = evaluator
+        self._kinematics: dict[bytes, tuple[Array, Array]] = {}  # q -> (tip, J), read-only
+        self._conditioning: dict[bytes, Conditioning] = {}  # q -> its conditioning
         self.nominal = nominal
         self.lower = chain.lower
         self.upper = chain.upper
@@ -78,9 +99,30 @@ class Finger:
     def tip_radius(self) -> float:
         return self.spec.tip_radius
 
+    def _key(self, q: ArrayLike) -> tuple[Array, bytes]:
+        q = np.asarray(q, float)
+        if q.shape != (self.chain.dof,):  # the evaluator's own error for a wrong shape
+            self._eval.pose(q)
+        return q, q.tobytes()
+
+    def _tip_jacobian(self, q: ArrayLike) -> tuple[Array, Array]:
+        """(tip, J) at q, read-only, from the memo or one kinematics pass."""
+        q, key = self._key(q)
+        hit = self._kinematics.get(key)
+        if hit is None:
+            tip, J = self._eval.tip_and_jacobian(q)
+            tip.setflags(write=False)
+            J.setflags(write=False)
+            hit = _remember(self._kinematics, key, (tip, J))
+        return hit
+
     def fingertip(self, q: ArrayLike) -> Array:
         """Fingertip-sphere centre in the palm frame [m]."""
-        return self._eval.pose(np.asarray(q, float))[:3, 3].copy()
+        q, key = self._key(q)
+        hit = self._kinematics.get(key)
+        if hit is not None:
+            return hit[0].copy()
+        return self._eval.pose(q)[:3, 3].copy()
 
     def tip_pose(self, q: ArrayLike) -> Array:
         """T_palm_tip (4, 4): the fingertip frame, whose orientation is the last phalange's."""
@@ -88,20 +130,26 @@ class Finger:
 
     def jacobian(self, q: ArrayLike) -> Array:
         """(3, n) Jacobian of the fingertip centre in palm coordinates."""
-        return self._eval.jacobian(np.asarray(q, float))[:3].copy()
+        return self._tip_jacobian(q)[1].copy()
 
     def tip_and_jacobian(self, q: ArrayLike) -> tuple[Array, Array]:
-        """``fingertip`` and ``jacobian`` from one kinematics pass."""
-        return self._eval.tip_and_jacobian(np.asarray(q, float))
+        """``fingertip`` and ``jacobian`` from one kinematics pass (read-only arrays)."""
+        return self._tip_jacobian(q)
 
     def weight(self, q: ArrayLike) -> float:
         """The paper's joint-limit weight W(theta)."""
         return float(joint_limit_weight(q, self.nominal, self.lower, self.upper))
 
     def conditioning(self, q: ArrayLike) -> Conditioning:
-        """PCAs, weight and weighted index at q."""
-        q = np.asarray(q, float)
-        return conditioning(self.jacobian(q), q, self.nominal, self.lower, self.upper)
+        """PCAs, weight and weighted index at q (its arrays read-only)."""
+        q, key = self._key(q)
+        hit = self._conditioning.get(key)
+        if hit is None:
+            hit = conditioning(self._tip_jacobian(q)[1], q, self.nominal, self.lower, self.upper)
+            hit.singular_values.setflags(write=False)
+            hit.axes.setflags(write=False)
+            hit = _remember(self._conditioning, key, hit)
+        return hit
 
     def batch(self, Q: ArrayLike) -> tuple[Array, Array]:
         """Fingertip positions (N, 3) and Jacobians (N, 3, n) of many configurations (numpy)."""

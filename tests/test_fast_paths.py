@@ -49,6 +49,11 @@ def test_box_qp_is_the_qp_optimum(seed: int) -> None:
     np.testing.assert_allclose(c - H @ x, y, atol=1e-9)  # stationarity with the multipliers
     assert np.all(y[np.isclose(x, lo)] <= 1e-9) and np.all(y[np.isclose(x, hi)] >= -1e-9)
     np.testing.assert_allclose(x, _clarabel_box_qp(H, c, lo, hi), atol=1e-6)
+    # Handed the unconstrained minimizer, it skips that first solve and answers the same,
+    # bit for bit.
+    with_x0 = box_qp(H, c, lo, hi, x0=np.linalg.solve(H, c))
+    assert with_x0 is not None
+    assert np.array_equal(with_x0[0], x) and np.array_equal(with_x0[1], y)
 
 
 def test_ik_steps_with_active_limits_match_the_qp() -> None:

@@ -41,20 +41,26 @@ def _norm(x: Array) -> float:
 
 
 def box_qp(
-    H: Array, c: Array, lo: Array, hi: Array, tol: float = 1e-12
+    H: Array, c: Array, lo: Array, hi: Array, tol: float = 1e-12, x0: Array | None = None
 ) -> tuple[Array, Array] | None:
     """The exact minimizer of 1/2 x'Hx - c'x over lo <= x <= hi (H positive definite) by
     primal active sets, with its bound multipliers (x, y) (y > 0 at an upper bound, < 0 at a
     lower one, OSQP's convention); None when the KKT conditions are not met within a few
-    passes (the caller then solves the QP)."""
+    passes (the caller then solves the QP). ``x0``: the unconstrained minimizer H^-1 c when
+    the caller has it (the first pass's own solve, with no bound active)."""
     n = len(c)
     at_lo, at_hi = np.zeros(n, bool), np.zeros(n, bool)
-    for _ in range(2 * n + 2):
-        x = np.where(at_lo, lo, np.where(at_hi, hi, 0.0))
+    for k in range(2 * n + 2):
         free = ~(at_lo | at_hi)
-        if free.any():
-            rhs = c[free] - H[np.ix_(free, ~free)] @ x[~free]
-            x[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
+        if k == 0 and x0 is not None:
+            x = np.array(x0, dtype=float)
+        else:
+            x = np.where(at_lo, lo, np.where(at_hi, hi, 0.0))
+            f = np.flatnonzero(free)
+            if len(f):
+                b = np.flatnonzero(~free)
+                rhs = c[f] - H[f[:, None], b] @ x[b]
+                x[f] = np.linalg.solve(H[f[:, None], f], rhs)
         below, above = free & (x < lo - tol), free & (x > hi + tol)
         if below.any() or above.any():
             at_lo |= below
@@ -192,7 +198,7 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
                     SolveInfo(SolveStatus.OPTIMAL, "closed-form"),
                     data,
                 )
-            exact = box_qp(H, c, lo, hi)
+            exact = box_qp(H, c, lo, hi, x0=np.asarray(dq, dtype=np.float64))
             if exact is not None:
                 x, y = exact
                 return IKStepResult(x, y, SolveInfo(SolveStatus.OPTIMAL, "active-set"), data)

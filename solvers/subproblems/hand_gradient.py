@@ -81,14 +81,10 @@ def capability_derivative(
         F = c.force_frame
         if kind == "ellipsoid":
             # semi-axes f_max W sigma / sigma_ref, clipped at MIN_AXIS f_max
-            a_scale = f_max / ref
-            Xq = _ellipsoid_Q(Js, Qs, f, R_object_palm, F, a_scale, f_max)
-            Xw = np.stack(
-                [
-                    _ellipsoid_Q(Js[:1], Qs[:1], f, R_object_palm @ R, F, a_scale, f_max)[0]
-                    for R in rots
-                ]
-            )
+            axes = _ellipsoid_axes(Js, Qs, f, f_max / ref, f_max)
+            Xq = _ellipsoid_Q(axes, R_object_palm, F)
+            at_q = (axes[0][:1], axes[1][:1])  # the joints as they are, the hand rotated
+            Xw = np.stack([_ellipsoid_Q(at_q, R_object_palm @ R, F)[0] for R in rots])
             d_q = (Xq[1:] - Xq[0]) / STEP_Q  # (dof, 3, 3)
             d_w = (Xw - Xq[0]) / STEP_W  # (3, 3, 3)
             dQ[:, i] = np.einsum("lab,lj->jab", d_q, L)
@@ -109,18 +105,26 @@ def capability_derivative(
     return CapabilityDerivative(kind, dQ, tuple(dB), tuple(db))
 
 
-def _ellipsoid_Q(
-    J: Array, Q: Array, finger: Finger, R_op: Array, F: Array, a_scale: float, f_max: float
-) -> Array:
-    """Q = A' A of the weighted-PCA ellipsoids (``contact_system.ellipsoid_from_pcas``) of
-    Jacobians J (N, 3, n) at joints Q (N, n): F' R U diag(1 / a^2) U' R' F."""
+def _ellipsoid_axes(
+    J: Array, Q: Array, finger: Finger, a_scale: float, f_max: float
+) -> tuple[Array, Array]:
+    """The weighted-PCA ellipsoids (``contact_system.ellipsoid_from_pcas``) of Jacobians
+    J (N, 3, n) at joints Q (N, n), palm frame: their directions U (N, 3, 3), a zero singular
+    value's column zeroed (it bounds nothing), and 1 / a^2 (N, 3) of their semi-axes."""
     U, s, _ = np.linalg.svd(J)
     sigma = np.zeros((J.shape[0], 3))
     sigma[:, : s.shape[1]] = s
     w = joint_limit_weight(np.atleast_2d(Q), finger.nominal, finger.lower, finger.upper)
     a = np.maximum(a_scale * np.maximum(w, 0.0)[:, None] * sigma, MIN_AXIS * f_max)
-    V = R_op @ (U * (sigma > 0)[:, None, :])  # a zero singular value bounds nothing
-    P = np.einsum("nij,nj,nkj->nik", V, 1.0 / a**2, V)
+    return U * (sigma > 0)[:, None, :], 1.0 / a**2
+
+
+def _ellipsoid_Q(axes: tuple[Array, Array], R_op: Array, F: Array) -> Array:
+    """Q = A' A of the ellipsoids ``axes`` in the contact's force coordinates:
+    F' R U diag(1 / a^2) U' R' F."""
+    U, inv_a2 = axes
+    V = R_op @ U
+    P = np.einsum("nij,nj,nkj->nik", V, inv_a2, V)
     return np.asarray(F.T @ P @ F)
 
 

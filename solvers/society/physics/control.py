@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from robot_models.arrays import Array
+from robot_models.arrays import Array, IntArray
 from solvers.society.physics.objects import quaternion_wxyz
 
 POSTURE_GAIN = 0.05  # [N m / rad] null-space pull toward the reference joints
@@ -122,7 +122,7 @@ class FingerController:
         self,
         model: mujoco.MjModel,
         data: mujoco.MjData,
-        fingers: dict[str, tuple[Array, Array, int]],  # name -> (dofs, qpos, site)
+        fingers: dict[str, tuple[IntArray, IntArray, int]],  # name -> (dofs, qpos, site)
         plans: dict[str, FingerPlan],
         holds: dict[str, Array] | None = None,
     ) -> None:

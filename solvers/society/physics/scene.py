@@ -15,7 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from robot_models.arrays import Array
+from robot_models.arrays import Array, IntArray
 from robot_models.surfaces.base import Surface
 from solvers.society.physics.control import TIP_SITE, FingerPlan, add_actuators
 from solvers.society.physics.objects import OBJECT_BODY, SceneError, add_object, quaternion_wxyz
@@ -36,8 +36,8 @@ NOSLIP_ITERATIONS = 2
 class FingerHandle:
     name: str
     site: int  # the fingertip-centre site
-    dofs: Array  # qvel addresses of the finger's joints, in chain order
-    qpos: Array  # qpos addresses, same order
+    dofs: IntArray  # qvel addresses of the finger's joints, in chain order
+    qpos: IntArray  # qpos addresses, same order
     geoms: frozenset[int]  # every geom of the finger's bodies
     tip_geoms: frozenset[int]  # the last phalange's: from the last joint's body to the tip
 
@@ -141,8 +141,8 @@ def _finish(
         fingers[name] = FingerHandle(
             name,
             site,
-            np.array([model.jnt_dofadr[j] for j in ids]),
-            np.array([model.jnt_qposadr[j] for j in ids]),
+            np.array([model.jnt_dofadr[j] for j in ids], dtype=np.int64),
+            np.array([model.jnt_qposadr[j] for j in ids], dtype=np.int64),
             frozenset(geoms_of[name]),
             frozenset(g for g in geoms_of[name] if int(model.geom_bodyid[g]) in phalange),
         )
