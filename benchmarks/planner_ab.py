@@ -92,12 +92,12 @@ def worker(examples: list[str], repeat: int, method: str | None) -> None:
 
 
 def _run(tree: Path, examples: list[str], repeat: int, method: str | None) -> list[dict]:
-    cmd = [sys.executable, str(tree / "benchmarks" / "planner_ab.py"), "--worker"]
+    # This script's worker for every variant (the tree's code through cwd and PYTHONPATH): a
+    # baseline's own copy may predate the request files.
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker"]
     cmd += ["--examples", ",".join(examples), "--repeat", str(repeat)]
     if method is not None:
         cmd += ["--method", method]
-    if not (tree / "benchmarks" / "planner_ab.py").exists():  # a baseline without this script
-        cmd[1] = str(Path(__file__).resolve())
     env = dict(os.environ, PYTHONPATH=str(tree))
     out = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, check=True)
     return [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]

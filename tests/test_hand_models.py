@@ -5,8 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robot_models.errors import FrameNotFoundError, MalformedURDFError, SpecError, UnknownModelError
-from robot_models.hand import Hand
+from robot_models.conditioning import conditioning
+from robot_models.errors import (
+    ConfigurationError,
+    FrameNotFoundError,
+    MalformedURDFError,
+    SpecError,
+    UnknownModelError,
+)
+from robot_models.hand import MEMO_SIZE, Hand
 from robot_models.registry import hand_spec, load_hand
 from robot_models.spec import load_spec, parse_spec, resolve_urdf_path
 from tests.helpers import PLANAR_SPEC, PLANAR_TWO_LINK_URDF, numerical_jacobian
@@ -61,6 +68,32 @@ def test_batch_kinematics_equal_pinocchio(any_hand: Hand) -> None:
             np.testing.assert_allclose(R[k], T[:3, :3], atol=1e-12)
             np.testing.assert_allclose(J[k], f.jacobian(q), atol=1e-12)
             np.testing.assert_allclose(J6[k, 3:], f._eval.jacobian(q)[3:], atol=1e-12)
+
+
+def test_remembered_kinematics_are_pinocchios_own(any_hand: Hand) -> None:
+    """Tip, Jacobian and conditioning from the finger's memory are the numbers a fresh
+    Pinocchio pass gives, bit for bit, however the configurations are revisited; the memory's
+    arrays are read-only, and what a caller is handed to keep is its own."""
+    rng = np.random.default_rng(5)
+    for f in any_hand.fingers.values():
+        Q = [_random_q(f, rng) for _ in range(3 * MEMO_SIZE)]
+        fresh = [f._eval.tip_and_jacobian(q) for q in Q]
+        poses = [f._eval.pose(q) for q in Q]
+        for k in rng.integers(0, len(Q), 6 * len(Q)):  # hits and misses, in any order
+            q = Q[k]
+            tip, J = f.tip_and_jacobian(q)
+            assert np.array_equal(tip, fresh[k][0]) and np.array_equal(J, fresh[k][1])
+            assert np.array_equal(f.fingertip(q), poses[k][:3, 3])
+            assert np.array_equal(f.jacobian(q), fresh[k][1])
+            c = f.conditioning(q)
+            ref = conditioning(fresh[k][1], q, f.nominal, f.lower, f.upper)
+            assert np.array_equal(c.axes, ref.axes) and c.index == ref.index
+            assert not J.flags.writeable and not c.axes.flags.writeable
+            mine = f.jacobian(q)
+            mine[:] = np.nan
+            assert np.array_equal(f.jacobian(q), fresh[k][1])
+        with pytest.raises(ConfigurationError):
+            f.tip_and_jacobian(np.zeros(f.dof + 1))
 
 
 def test_conditioning_is_reported_for_every_finger(any_hand: Hand) -> None:

@@ -84,6 +84,21 @@ def test_field_gradient_matches_finite_differences(index_model: WorkspaceModel) 
     np.testing.assert_array_equal(grad, g)
 
 
+def test_remembered_points_give_the_same_field(index_model: WorkspaceModel) -> None:
+    """A single point asked again is answered from memory: the numbers ``field`` and
+    ``gradient`` give for it, bit for bit, in arrays of the caller's own (changing one
+    changes nothing remembered)."""
+    pts = index_model.centres[:12] + 0.3 * index_model.resolution
+    fresh = [(index_model.field(p), index_model.gradient(p)) for p in pts]
+    for _ in range(2):  # more points than the memory holds, twice over
+        for p, (value, grad) in zip(pts, fresh, strict=True):
+            v, g = index_model.field_and_gradient(p)
+            assert np.array_equal(v, value) and np.array_equal(g, grad)
+            v[0], g[0] = -1.0, np.nan
+    v, g = index_model.field_and_gradient(pts[-1])
+    assert np.array_equal(v, fresh[-1][0]) and np.array_equal(g, fresh[-1][1])
+
+
 def test_field_is_the_smoothed_index(index_model: WorkspaceModel) -> None:
     """Inside, the field is a local average of the binned index; far outside it is 0."""
     inner = index_model.centres[np.argsort(index_model.index)[len(index_model.index) // 2]]

@@ -18,6 +18,8 @@ from robot_models.arrays import Array, IntArray
 from robot_models.fingertip_ik import reach_points
 from robot_models.hand import Finger
 
+FIELD_MEMO_SIZE = 8  # single points whose field and gradient a model remembers
+
 
 @dataclass(frozen=True)
 class LookupResult:
@@ -44,6 +46,9 @@ class WorkspaceModel:
     _lut: dict[tuple[int, int, int], int] = field(default_factory=dict, repr=False, compare=False)
     _tree: cKDTree | None = field(default=None, repr=False, compare=False)
     _centres: Array | None = field(default=None, repr=False, compare=False)
+    # The last few single points' (field, gradient): the planner asks again at a fingertip
+    # it has just asked about (a hand move's score, then the next step's reach).
+    _memo: dict[bytes, tuple[Array, Array]] = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self._lut:
@@ -95,8 +100,17 @@ class WorkspaceModel:
     def field_and_gradient(self, points: ArrayLike) -> tuple[Array, Array]:
         """``field`` and ``gradient`` at the same points from one kernel evaluation (the
         same numbers as the two calls)."""
-        d, k, c = self._kernel(np.atleast_2d(np.asarray(points, float)))
-        return np.asarray(c * (k @ self.index)), self._gradient(d, k, c)
+        P = np.atleast_2d(np.asarray(points, float))
+        key = P.tobytes() if P.shape == (1, 3) else None
+        hit = None if key is None else self._memo.get(key)
+        if hit is None:
+            d, k, c = self._kernel(P)
+            hit = (np.asarray(c * (k @ self.index)), self._gradient(d, k, c))
+            if key is not None:
+                if len(self._memo) >= FIELD_MEMO_SIZE:
+                    del self._memo[next(iter(self._memo))]
+                self._memo[key] = hit
+        return hit[0].copy(), hit[1].copy()
 
     def _gradient(self, d: Array, k: Array, c: float) -> Array:
         s2 = (self.smoothing * self.resolution) ** 2
