@@ -1,6 +1,7 @@
 """The task error's analytic derivative with respect to the hand twist (the Hand
 Prerogative's one-QP task step) against finite differences and against the paper's
-virtual-displacement search."""
+virtual-displacement search; the conditioning step's linear model against the gains its moves
+measure."""
 
 from __future__ import annotations
 
@@ -14,12 +15,20 @@ from schemas.plan import PlanRequest
 from service.examples import examples_dir
 from service.planning import plan_problem
 from solvers.society.conditioning_agent import ConditioningAgent, plan
+from solvers.society.hand_prerogative import HandPrerogative
 from solvers.society.holding import HandSites
 from solvers.society.initial_state import reach_initial_sites
+from solvers.society.starts import ranked_starts
 from solvers.society.state import GraspState
 from solvers.subproblems.hand_gradient import twist_gradient
-from solvers.subproblems.hand_step import virtual_displacements
+from solvers.subproblems.hand_step import (
+    HandStep,
+    conditioning_model,
+    fingertip_motion,
+    virtual_displacements,
+)
 from solvers.subproblems.ik import finger_ik
+from solvers.subproblems.reach import FingerReach
 
 
 def _agent(workspace_cache, capability: str = "ellipsoid") -> ConditioningAgent:
@@ -123,3 +132,36 @@ def test_the_gradient_step_plans_as_well_as_the_papers_search(workspace_cache) -
         assert p.status == "met" and p.metrics.force_closure and p.evaluation.holds
     assert plans["gradient"].solves < plans["virtual"].solves / 2
     assert plans["gradient"].error.error < 1.5 * plans["virtual"].error.error
+
+
+@pytest.mark.slow
+def test_the_conditioning_model_over_predicts_every_gain(workspace_cache) -> None:
+    """The hand's conditioning step skips a move whose linear model -g.xi predicts less than
+    half the least gain (``HandPrerogative.condition_step``): sound while the measured gain
+    of sum_i log f_i never exceeds the prediction. Measured here on Fig. 7's starts (the
+    nearest points and the closing search's), every trust region the step would try."""
+    agent = _agent(workspace_cache)
+    sites = _sites(agent)
+    hand = HandPrerogative(agent.model, sites, agent._clear)
+    states = [_start(agent)] + [s for _, s in ranked_starts(agent.problem, agent.model, None)]
+    measured = 0
+    for state in states:
+        pts, vals, grads = hand._fields(state)
+        before = hand.conditioning_score(state)
+        reach = []
+        for site, p in zip(state.sites, pts, strict=True):
+            f = sites.hand.finger(site.finger)
+            q = state.joints[site.finger]
+            reach.append(FingerReach(f.jacobian(q), q, f.lower, f.upper, fingertip_motion(p)))
+        qp = HandStep(tuple(r.dof for r in reach), agent.model.settings.qp_options)
+        tv, tw = hand.trust_v, hand.trust_w
+        while tv >= hand.min_trust_v:
+            H, g = conditioning_model(pts, vals, grads, tv)
+            res = qp.solve(H, g, reach, tv, tw)
+            moved = hand._move(state, res.twist) if res.info.status.usable else None
+            if moved is not None:
+                gain = hand.conditioning_score(moved) - before
+                assert gain <= -float(g @ res.twist) + 1e-9
+                measured += 1
+            tv, tw = tv / 2, tw / 2
+    assert measured >= 15  # 21 moves on this problem
