@@ -39,44 +39,39 @@ def fingerprint(plan: dict) -> str:
 
 
 def request_files(folder: Path, examples: bool, suite_every: int) -> list[Path]:
-    """The requests as JSON files: the examples' plan requests (mesh files resolved) and every
-    ``suite_every``-th grasp-suite request (seed 0), written by this tree for both sides."""
+    """The requests as JSON files: the examples' plan requests (their own files: a worker
+    resolves their mesh files itself) and every ``suite_every``-th grasp-suite request
+    (seed 0), written by this tree so both sides plan the same requests."""
     sys.path.insert(0, str(ROOT))
     from benchmarks.grasps import suite
-    from schemas.plan import PlanRequest
-    from service.cli.common import load_request
-    from service.cli.mesh_files import resolve_mesh_file
     from service.examples import examples_dir
 
-    folder.mkdir(parents=True, exist_ok=True)
-    out = []
-    if examples:
-        for f in sorted(examples_dir().glob("*.json")):
-            if f.stem.startswith("analysis"):
-                continue  # analysis requests, not plans
-            req = resolve_mesh_file(load_request(str(f), PlanRequest), None, str(f))
-            out.append((f.stem, req))
-    if suite_every > 0:
-        out += suite(0)[::suite_every]
     paths = []
-    for name, req in out:
-        path = folder / f"{name}.json"
-        path.write_text(req.model_copy(update={"deadline_s": 600.0}).model_dump_json())
-        paths.append(path)
+    if examples:
+        paths += [f for f in sorted(examples_dir().glob("*.json")) if f.stem[:8] != "analysis"]
+    if suite_every > 0:
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, req in suite(0)[::suite_every]:
+            path = folder / f"{name}.json"
+            path.write_text(req.model_dump_json())
+            paths.append(path)
     return paths
 
 
 def worker(paths: list[str]) -> None:
-    """Plan each request file with the code on sys.path; one JSON line per plan."""
+    """Plan each request file with the code on sys.path, its deadline lifted; one JSON line
+    per plan."""
     sys.path.insert(0, str(Path.cwd()))
     from schemas.plan import PlanRequest
-    from service.cli.common import build_parameters
+    from service.cli.common import build_parameters, load_request
+    from service.cli.mesh_files import resolve_mesh_file
     from service.planning import run_plan
     from service.settings import get_settings
 
     params, cache = build_parameters(), get_settings().cache_dir
     for p in paths:
-        req = PlanRequest.model_validate_json(Path(p).read_text())
+        req = resolve_mesh_file(load_request(p, PlanRequest), None, p)
+        req = req.model_copy(update={"deadline_s": 600.0})
         t0 = time.perf_counter()
         plan = run_plan(req, cache, params, None).model_dump(mode="json")
         row = {"request": Path(p).stem, "hash": fingerprint(plan), "status": plan["status"]}
