@@ -123,7 +123,10 @@ def main() -> None:
         base = Path(tmp) / "base"
         base.mkdir()
         if args.suite > 0:
-            examples += _suite_files(Path(tmp) / "suite", args.suite)
+            sys.path.insert(0, str(ROOT))
+            from benchmarks.plan_fingerprints import request_files
+
+            examples += map(str, request_files(Path(tmp) / "suite", False, args.suite))
         archive = subprocess.run(
             ["git", "-C", str(ROOT), "archive", args.baseline], capture_output=True, check=True
         )
@@ -185,20 +188,6 @@ def main() -> None:
         Path(args.json).write_text(
             json.dumps({f"{k[0]}/{k[1]}": v for k, v in rows.items()}, indent=2)
         )
-
-
-def _suite_files(folder: Path, every: int) -> list[str]:
-    """Every ``every``-th grasp-suite request (seed 0) as a JSON file in ``folder``."""
-    sys.path.insert(0, str(ROOT))
-    from benchmarks.grasps import suite
-
-    folder.mkdir()
-    out = []
-    for name, req in suite(0)[::every]:
-        path = folder / f"{name}.json"
-        path.write_text(req.model_dump_json())
-        out.append(str(path))
-    return out
 
 
 if __name__ == "__main__":
