@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -19,6 +18,7 @@ from robot_models.conditioning import (
     manipulability_index,
 )
 from robot_models.errors import SpecError
+from robot_models.memo import remember
 from robot_models.mesh_references import localize
 from robot_models.spec import FingerSpec, HandSpec, load_spec, resolve_urdf_path
 from robot_models.urdf import frame_id, load_model, urdf_digest
@@ -27,8 +27,6 @@ from robot_models.urdf import frame_id, load_model, urdf_digest
 # planner evaluates a finger again at the joints its IK has just reached (the contact
 # system, the trajectory's record, the next step's reach), and these give the same numbers.
 MEMO_SIZE = 8
-
-_T = TypeVar("_T")
 
 
 def nominal_configuration(model: pin.Model, nominal: Mapping[str, float]) -> Array:
@@ -44,14 +42,6 @@ def nominal_configuration(model: pin.Model, nominal: Mapping[str, float]) -> Arr
             raise SpecError(f"nominal joint {name!r} is not a 1-dof joint")
         q[jm.idx_q] = value
     return np.asarray(q, dtype=float)
-
-
-def _remember(memo: dict[bytes, _T], key: bytes, value: _T) -> _T:
-    """Store ``value`` under ``key``, forgetting the oldest entry beyond ``MEMO_SIZE``."""
-    if len(memo) >= MEMO_SIZE:
-        del memo[next(iter(memo))]
-    memo[key] = value
-    return value
 
 
 def require_fixed_to_root(model: pin.Model, frame: str, role: str) -> int:
@@ -113,7 +103,7 @@ class Finger:
             tip, J = self._eval.tip_and_jacobian(q)
             tip.setflags(write=False)
             J.setflags(write=False)
-            hit = _remember(self._kinematics, key, (tip, J))
+            hit = remember(self._kinematics, key, (tip, J), MEMO_SIZE)
         return hit
 
     def fingertip(self, q: ArrayLike) -> Array:
@@ -148,7 +138,7 @@ class Finger:
             hit = conditioning(self._tip_jacobian(q)[1], q, self.nominal, self.lower, self.upper)
             hit.singular_values.setflags(write=False)
             hit.axes.setflags(write=False)
-            hit = _remember(self._conditioning, key, hit)
+            hit = remember(self._conditioning, key, hit, MEMO_SIZE)
         return hit
 
     def batch(self, Q: ArrayLike) -> tuple[Array, Array]:

@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 from robot_models.arrays import Array, IntArray
 from robot_models.fingertip_ik import reach_points
 from robot_models.hand import Finger
+from robot_models.memo import remember
 
 FIELD_MEMO_SIZE = 8  # single points whose field and gradient a model remembers
 
@@ -107,9 +108,7 @@ class WorkspaceModel:
             d, k, c = self._kernel(P)
             hit = (np.asarray(c * (k @ self.index)), self._gradient(d, k, c))
             if key is not None:
-                if len(self._memo) >= FIELD_MEMO_SIZE:
-                    del self._memo[next(iter(self._memo))]
-                self._memo[key] = hit
+                remember(self._memo, key, hit, FIELD_MEMO_SIZE)
         return hit[0].copy(), hit[1].copy()
 
     def _gradient(self, d: Array, k: Array, c: float) -> Array:
