@@ -78,6 +78,16 @@ def worker(paths: list[str]) -> None:
         print(json.dumps({**row, "plan_s": round(time.perf_counter() - t0, 3)}), flush=True)
 
 
+def checkout(ref: str, folder: Path) -> Path:
+    """The tracked files of this repository at git ``ref``, extracted into ``folder``."""
+    folder.mkdir(parents=True)
+    archive = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", ref], capture_output=True, check=True
+    )
+    subprocess.run(["tar", "-x", "-C", str(folder)], input=archive.stdout, check=True)
+    return folder
+
+
 def _plan_all(tree: Path, paths: list[Path]) -> dict[str, dict]:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", *map(str, paths)]
     env = dict(os.environ, PYTHONPATH=str(tree))
@@ -101,12 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         paths = request_files(Path(tmp) / "requests", not args.no_examples, args.suite_every)
         base = None
         if args.baseline is not None:
-            tree = Path(tmp) / "base"
-            tree.mkdir()
-            archive = subprocess.run(
-                ["git", "-C", str(ROOT), "archive", args.baseline], capture_output=True, check=True
-            )
-            subprocess.run(["tar", "-x", "-C", str(tree)], input=archive.stdout, check=True)
+            tree = checkout(args.baseline, Path(tmp) / "base")
             base = _plan_all(tree, paths)
         now = _plan_all(ROOT, paths)
     differ = (

@@ -119,18 +119,13 @@ def main() -> None:
     if args.worker:
         worker(examples, args.repeat, args.method)
         return
-    with tempfile.TemporaryDirectory(prefix="planner-ab-") as tmp:
-        base = Path(tmp) / "base"
-        base.mkdir()
-        if args.suite > 0:
-            sys.path.insert(0, str(ROOT))
-            from benchmarks.plan_fingerprints import request_files
+    sys.path.insert(0, str(ROOT))
+    from benchmarks.plan_fingerprints import checkout, request_files
 
+    with tempfile.TemporaryDirectory(prefix="planner-ab-") as tmp:
+        base = checkout(args.baseline, Path(tmp) / "base")
+        if args.suite > 0:
             examples += map(str, request_files(Path(tmp) / "suite", False, args.suite))
-        archive = subprocess.run(
-            ["git", "-C", str(ROOT), "archive", args.baseline], capture_output=True, check=True
-        )
-        subprocess.run(["tar", "-x", "-C", str(base)], input=archive.stdout, check=True)
         variants = {"base": (base, None), "virtual": (ROOT, "virtual"), "gradient": (ROOT, None)}
         if args.no_virtual:
             del variants["virtual"]
