@@ -109,3 +109,38 @@ def test_pruned_clearances_equal_the_brute_force(which: str, request) -> None:
                     d, abs=1e-12
                 )
     assert near > 20  # states that test the near field, where pruning matters least
+
+
+def _in_turn(cl, T, surface, name, candidates) -> tuple[int, float]:
+    """Parking's choice tried candidate by candidate, the best so far as the floor."""
+    best, best_c = 0, -np.inf
+    for j, q in enumerate(candidates):
+        c = cl.finger_minimum(T, surface, name, q, best_c)
+        if c > best_c:
+            best, best_c = j, c
+    return best, best_c
+
+
+@pytest.mark.parametrize("which", ["utah_mit", "allegro"])
+def test_farthest_is_the_trial_in_turn_and_the_brute_force(which: str, request) -> None:
+    """``farthest`` (every candidate's spheres in one pass) chooses as the trials in turn do,
+    bit for bit, and its distance is the brute force's least over the finger's geometry."""
+    hand = request.getfixturevalue("utah" if which == "utah_mit" else "allegro")
+    cl = hand_clearance(hand)
+    rng = np.random.default_rng(11)
+    chosen = set()
+    for surface in _surfaces():
+        for state in _states(hand, surface, 7)[:10]:
+            for name, f in hand.fingers.items():
+                # parking's own candidates (with a repeat: f.lower is among them twice when
+                # the abduction's lower limit is its own) and random joint sets
+                lo_first = f.lower.copy()
+                candidates = [f.nominal, f.lower, f.upper, lo_first]
+                candidates += [f.lower + rng.uniform(size=f.chain.dof) * (f.upper - f.lower)]
+                got = cl.farthest(state.T_world_palm, surface, name, candidates)
+                assert got == _in_turn(cl, state.T_world_palm, surface, name, candidates)
+                q = candidates[got[0]]
+                idle = GraspState(surface, (), state.T_world_palm, {name: q})
+                assert got[1] == pytest.approx(_brute_force(cl, idle)[name], abs=1e-12)
+                chosen.add(got[0])
+    assert len(chosen) >= 3  # the choice is not always the first candidate

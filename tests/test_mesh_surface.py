@@ -251,3 +251,12 @@ def test_first_within_equals_the_point_by_point_distances(
     paths = np.array(_paths(surface.bounding_radius, 11))
     each = list(surface.first_within_each(paths, 0.006))
     assert each == [surface.first_within(path, 0.006) for path in paths]
+
+
+@pytest.mark.parametrize("which", ["sphere_mesh", "bumpy_mesh"])
+def test_project_normal_is_the_projections_normal(which: str, request) -> None:
+    """A mesh's ``project_normal`` is its ``project``'s Phong normal, bit for bit."""
+    mesh = request.getfixturevalue(which)
+    rng = np.random.default_rng(5)
+    for x in rng.normal(size=(60, 3)) * mesh.bounding_radius:
+        assert np.array_equal(mesh.project_normal(x), mesh.project(x).normal)

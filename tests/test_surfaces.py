@@ -235,10 +235,21 @@ def test_bad_shapes_are_typed_errors(make) -> None:
         make()
 
 
+def test_project_normal_is_the_projections_normal_bit_for_bit(shape: Surface) -> None:
+    """``project_normal`` (no tangent frame) returns ``project(x).normal`` exactly, for points
+    inside, outside, near the surface and on every patch (the closing search compares the
+    touches' normals with it and projects only the chosen)."""
+    X = np.vstack([_probe_points(shape, 200, 3), _probe_points(shape, 50, 4) * 0.2])
+    for x in X:
+        assert np.array_equal(shape.project_normal(x), shape.project(x).normal)
+
+
 def test_bad_points_are_typed_errors() -> None:
     with pytest.raises(ShapeError):
         Sphere(0.1).project([np.nan, 0, 0])
     with pytest.raises(ShapeError):
         Sphere(0.1).project([0, 0])
+    with pytest.raises(ShapeError):
+        Cylinder().project_normal([np.inf, 0, 0])
     with pytest.raises(ShapeError):
         RoundedBox([0.1, 0.1, 0.1], 0.01).point_at(0.0, 0.0)

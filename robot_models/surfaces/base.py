@@ -153,6 +153,21 @@ class Surface(ABC):
         p, n, S, patch = self._closest(x)
         return self._point(p, n, S, patch)
 
+    def project_normal(self, x: ArrayLike) -> Array:
+        """The outward normal (3,) of ``project(x)``, bit for bit, without the rest of its
+        surface point (the tangent frame and its rates): what a search that compares the
+        normals of many points needs of each (the closing search's touches)."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (3,) or not np.all(np.isfinite(x)):
+            raise ShapeError(f"a point must be 3 finite numbers, got {np.asarray(x).tolist()}")
+        p, n, _, patch = self._closest(x)
+        if self.has_coordinates:
+            u, v = self._coordinates(p, patch)
+            if not (np.isfinite(u) and np.isfinite(v)):
+                raise ShapeError(f"surface coordinates must be finite, got ({u}, {v})")
+            return self._at(float(u), float(v))[1]
+        return n
+
     def point_at(self, u: float, v: float) -> SurfacePoint:
         """The surface point at coordinates (u, v), with the rates along u and v."""
         if not (np.isfinite(u) and np.isfinite(v)):

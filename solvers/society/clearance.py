@@ -12,7 +12,7 @@ to the surface negated.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import coal
 import numpy as np
@@ -47,6 +47,13 @@ _ObjectModel = tuple[Surface, coal.CollisionGeometry, coal.Transform3s, Array, f
 
 PLACEMENTS_KEPT = 1024  # (finger, joints) placements kept for ``finger_minimum``
 DISTAL_TOLERANCE = 0.0005  # [m] how much nearer than the fingertip a distal link may be
+
+
+def _held(state: GraspState) -> tuple[Array, Surface, Mapping[str, Array], set[str]]:
+    """A state's hand pose, object, joints and the fingers holding its sites."""
+    if state.T_world_palm is None:
+        raise SubproblemError("clearance needs the hand pose")
+    return state.T_world_palm, state.surface, state.joints, {s.finger for s in state.sites}
 
 
 class HandClearance:
@@ -107,26 +114,39 @@ class HandClearance:
     def clearances(self, state: GraspState) -> dict[str, float]:
         """Per group, the least distance [m] from its geometry to the object (< 0: inside)."""
         groups = list(self._members)
-        least = self._least(state, groups, per_group=True)
+        least = self._least(*_held(state), groups, per_group=True)
         return {g: d for g, d in zip(groups, least, strict=True) if np.isfinite(d)}
 
     def minimum(self, state: GraspState) -> float:
         """The least distance [m] of the hand's geometry to the object (inf: none counts)."""
-        return self._least(state, list(self._members), per_group=False)[0]
+        return self.minimum_at(*_held(state))
 
-    def _least(self, state: GraspState, groups: list[str], per_group: bool) -> list[float]:
+    def minimum_at(
+        self, T_world_palm: Array, surface: Surface, joints: Mapping[str, Array], holding: set[str]
+    ) -> float:
+        """``minimum`` of the hand at ``T_world_palm`` and ``joints``, the fingers ``holding``
+        holding sites (their distal bodies left out): no state (nor its sites) needed."""
+        return self._least(T_world_palm, surface, joints, holding, list(self._members), False)[0]
+
+    def _least(
+        self,
+        T_world_palm: Array,
+        surface: Surface,
+        joints: Mapping[str, Array],
+        holding: set[str],
+        groups: list[str],
+        per_group: bool,
+    ) -> list[float]:
         """The least distance per group (``per_group``) or over all of ``groups`` (a list of
         one). Exact: a geometry is skipped only when its bounding sphere is farther from the
         object's than the least distance found so far (its distance cannot be lower)."""
-        if state.T_world_palm is None:
-            raise SubproblemError("clearance needs the hand pose")
         hand = self.hand
         q = hand.q_nominal.copy()
-        for finger, qf in state.joints.items():
+        for finger, qf in joints.items():
             q[self._q_index[finger]] = qf
         pin.updateGeometryPlacements(hand.model, self.data, self.geom, self.gdata, q)
-        T_world_root = state.T_world_palm @ self._T_palm_root
-        touching = {self._tip_joint[s.finger] for s in state.sites}
+        T_world_root = T_world_palm @ self._T_palm_root
+        touching = {self._tip_joint[f] for f in holding}
         placements = self.gdata.oMg
         lists = [self._members.get(g, []) for g in groups]
         if not per_group:
@@ -135,7 +155,7 @@ class HandClearance:
         for members in lists:
             ks = [k for k in members if self._parents[k] not in touching]
             M = T_world_root @ np.array([placements[k].homogeneous for k in ks]).reshape(-1, 4, 4)
-            out.append(self._least_of(ks, M, state.surface, -np.inf))
+            out.append(self._least_of(ks, M, surface, -np.inf))
         return out
 
     def finger_minimum(
@@ -146,6 +166,43 @@ class HandClearance:
         or below ``floor``, that distance: enough to tell whether the least exceeds
         ``floor``. The placements at ``q`` are found once per joint set (``park_idle`` tries
         the same few at every hand pose), so the call needs no kinematics."""
+        members, H = self._placements(finger, q)
+        return self._least_of(members, T_world_palm @ H, surface, floor)
+
+    def farthest(
+        self, T_world_palm: Array, surface: Surface, finger: str, candidates: Sequence[Array]
+    ) -> tuple[int, float]:
+        """Which of ``candidates`` (joint sets of ``finger``, holding no site) keeps it
+        farthest from the object, the first of equals, and its least distance [m]: the
+        choice of trying them in turn with ``finger_minimum``, the best so far as the floor
+        (a trial is exact where it could win), bit for bit, with every candidate's bounding
+        spheres placed in one array pass instead of one per trial."""
+        if not candidates:
+            raise SubproblemError("no joint sets to choose from")
+        placed = [self._placements(finger, q) for q in candidates]
+        ks = placed[0][0]
+        if not ks:
+            return 0, np.inf
+        _, shape, T_obj, centre, radius = self._object_model(surface)
+        M = T_world_palm @ np.stack([H for _, H in placed])  # (candidates, k, 4, 4)
+        gaps = M[:, :, :3, :3] @ self._centres[ks][:, :, None]
+        gaps = gaps[..., 0] + M[:, :, :3, 3] - centre
+        b = np.sqrt(np.einsum("cij,cij->ci", gaps, gaps)) - self._radii[ks] - radius
+        orders = np.argsort(b, axis=1, kind="stable").tolist()
+        best, best_c = 0, -np.inf
+        for j, (bounds, order) in enumerate(zip(b.tolist(), orders, strict=True)):
+            least = np.inf
+            for i in order:  # as ``_least_of`` with the floor best_c
+                if bounds[i] >= least or least <= best_c:
+                    break
+                least = min(least, self._distance(ks[i], M[j, i], surface, shape, T_obj))
+            if least > best_c:
+                best, best_c = j, least
+        return best, float(best_c)
+
+    def _placements(self, finger: str, q: Array) -> tuple[list[int], Array]:
+        """``finger``'s geometries and their palm-frame placements (k, 4, 4) at joints
+        ``q``, found once per joint set."""
         key = (finger, np.asarray(q, float).tobytes())
         found = self._finger_placements.get(key)
         if found is None:
@@ -158,8 +215,7 @@ class HandClearance:
             ks = self._members.get(finger, [])
             placed = [self._T_palm_root @ np.asarray(self.gdata.oMg[k].homogeneous) for k in ks]
             found = self._finger_placements[key] = (ks, np.array(placed).reshape(-1, 4, 4))
-        members, H = found
-        return self._least_of(members, T_world_palm @ H, surface, floor)
+        return found
 
     def _least_of(self, ks: list[int], M: Array, surface: Surface, floor: float) -> float:
         """The least distance of geometries ``ks`` at world poses ``M`` (k, 4, 4), nearest

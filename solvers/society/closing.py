@@ -28,12 +28,13 @@ import math
 import weakref
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
 from robot_models.arrays import Array
 from robot_models.hand import Hand
-from robot_models.surfaces.base import SurfacePoint
+from robot_models.surfaces.base import Surface, SurfacePoint
 from solvers.society.clearance import DISTAL_TOLERANCE, HandClearance
 from solvers.society.holding import HandSites
 from solvers.society.initial_state import auto_hand_pose, park_idle, rolled_pose
@@ -55,12 +56,23 @@ TIE = 1e-9  # the ranked pass re-scans combinations this close to its choice exa
 
 @dataclass(frozen=True)
 class Touch:
-    """Where a finger's fingertip first meets the object along one closing sweep."""
+    """Where a finger's fingertip first meets the object along one closing sweep: the
+    fingertip's centre there, the finger's joints and the outward normal of the surface
+    point nearest the centre; the surface point itself is found when asked (only the
+    chosen combination's are: the choice compares normals)."""
 
-    point: SurfacePoint  # object frame
+    surface: Surface
+    tip: Array  # object frame
     q: Array  # the finger's joints at the touch
+    normal: Array  # ``surface.project_normal(tip)``: ``point.normal``, bit for bit
+
+    @cached_property
+    def point(self) -> SurfacePoint:
+        """The surface point nearest the fingertip's centre (object frame)."""
+        return self.surface.project(self.tip)
 
 
+Combination = tuple[Touch, ...]  # one touch per finger, in the problem's finger order
 Sweep = tuple[Array, Array, Array]  # a closing sweep's joints (k, n), fingertips (k, 3) and
 # fingertip orientations (k, 3, 3), palm frame
 Sweeps = tuple[tuple[Sweep, ...], tuple[Sweep, ...]]  # per sense, by first-joint value
@@ -135,7 +147,7 @@ def closing_touches(
                     d_link = clearance.distal(T_world_palm, surface, finger, T_palm_tip)
                     if d_link < d_tip - DISTAL_TOLERANCE:
                         continue  # the distal link touches first: no fingertip touch here
-                touches.append(Touch(surface.project(tips[k]), Q[k]))
+                touches.append(Touch(surface, tips[k], Q[k], surface.project_normal(tips[k])))
                 break
     return touches
 
@@ -161,53 +173,55 @@ def closing_state(
     parked = park_idle(problem, GraspState(problem.surface, (), T_world_palm, nominal), clearance)
     idle = {n: q for n, q in parked.joints.items() if n not in nominal}
 
-    def state_of(combo: tuple[Touch, ...]) -> GraspState:
-        sites = tuple(
-            Site(n, t.point, n in problem.fixed)
-            for n, t in zip(problem.fingers, combo, strict=True)
-        )
-        joints = {n: t.q for n, t in zip(problem.fingers, combo, strict=True)}
-        return GraspState(problem.surface, sites, T_world_palm, {**joints, **idle})
+    holding = set(problem.fingers)
 
-    def clear(state: GraspState) -> bool:
-        return clearance is None or clearance.minimum(state) >= -MAX_PENETRATION
+    def joints_of(combo: Combination) -> dict[str, Array]:
+        return {**{n: t.q for n, t in zip(problem.fingers, combo, strict=True)}, **idle}
+
+    def clear(combo: Combination) -> bool:
+        if clearance is None:
+            return True
+        least = clearance.minimum_at(T_world_palm, problem.surface, joints_of(combo), holding)
+        return least >= -MAX_PENETRATION
 
     if math.prod(map(len, touches)) > EXHAUSTIVE_COMBINATIONS:
-        return _ranked_combination(touches, state_of, clear)
-    return _least_clear(itertools.product(*touches), state_of, clear)
+        chosen = _ranked_combination(touches, clear)
+    else:
+        chosen = _least_clear(itertools.product(*touches), clear)
+    if chosen is None:
+        return None
+    sites = tuple(
+        Site(n, t.point, n in problem.fixed) for n, t in zip(problem.fingers, chosen, strict=True)
+    )
+    return GraspState(problem.surface, sites, T_world_palm, joints_of(chosen))
 
 
 def _least_clear(
-    combos: Iterable[tuple[Touch, ...]],
-    state_of: Callable[[tuple[Touch, ...]], GraspState],
-    clear: Callable[[GraspState], bool],
-) -> GraspState | None:
+    combos: Iterable[Combination], clear: Callable[[Combination], bool]
+) -> Combination | None:
     """The first of ``combos`` (in their order) with the least ||sum n_i|| among those
     that keep the hand clear; a combination's clearance is checked only when it would
     improve on the best so far."""
-    best: tuple[float, GraspState] | None = None
+    best: tuple[float, Combination] | None = None
     for combo in combos:
-        opposition = float(np.linalg.norm(sum(t.point.normal for t in combo)))
+        opposition = float(np.linalg.norm(sum(t.normal for t in combo)))
         if best is not None and opposition >= best[0]:
             continue
-        state = state_of(combo)
-        if clear(state):
-            best = (opposition, state)
+        if clear(combo):
+            best = (opposition, combo)
     return None if best is None else best[1]
 
 
 def _ranked_combination(
-    touches: list[list[Touch]],
-    state_of: Callable[[tuple[Touch, ...]], GraspState],
-    clear: Callable[[GraspState], bool],
-) -> GraspState | None:
+    touches: list[list[Touch]], clear: Callable[[Combination], bool]
+) -> Combination | None:
     """The same choice as the exhaustive loop for hands whose combinations are too many to
     loop over in Python (many fingers): every combination's opposition in one array pass
     (up to ``RANKED_COMBINATIONS``), then the clear one with the least, ties settled by
     the loop's own scan of the near ones, so the choice is the loop's; beyond that, one
     combination by coordinate descent on ||sum n_i|| (each finger's touch in turn, until
     none changes)."""
-    normals = [np.array([t.point.normal for t in ts]) for ts in touches]
+    normals = [np.array([t.normal for t in ts]) for ts in touches]
     total = math.prod(map(len, touches))
     if total <= RANKED_COMBINATIONS:
         index = np.indices([len(ts) for ts in touches]).reshape(len(touches), -1).T
@@ -216,12 +230,12 @@ def _ranked_combination(
             acc += nf[index[:, f]]
         opposition = np.sqrt(np.einsum("ij,ij->i", acc, acc))
 
-        def combo(c: int) -> tuple[Touch, ...]:
+        def combo(c: int) -> Combination:
             return tuple(ts[i] for ts, i in zip(touches, index[c], strict=True))
 
         unclear, first = set(), None
         for c in np.argsort(opposition, kind="stable"):  # the least clear one ...
-            if clear(state_of(combo(int(c)))):
+            if clear(combo(int(c))):
                 first = int(c)
                 break
             unclear.add(int(c))
@@ -230,7 +244,7 @@ def _ranked_combination(
         # ... then the loop's own scan (its sums and norms, product order) over the ones
         # that may tie with it in the last bits: the loop's choice, bit for bit
         near = np.flatnonzero(opposition <= opposition[first] + TIE)
-        return _least_clear((combo(int(c)) for c in near if int(c) not in unclear), state_of, clear)
+        return _least_clear((combo(int(c)) for c in near if int(c) not in unclear), clear)
     choice = [0] * len(touches)
     acc = np.sum([nf[0] for nf in normals], axis=0)
     changed = True
@@ -241,8 +255,8 @@ def _ranked_combination(
             pick = int(np.argmin(np.linalg.norm(rest + nf, axis=1)))
             if np.linalg.norm(rest + nf[pick]) < np.linalg.norm(rest + nf[choice[f]]):
                 choice[f], acc, changed = pick, rest + nf[pick], True
-    state = state_of(tuple(ts[i] for ts, i in zip(touches, choice, strict=True)))
-    return state if clear(state) else None
+    chosen = tuple(ts[i] for ts, i in zip(touches, choice, strict=True))
+    return chosen if clear(chosen) else None
 
 
 def closing_poses(problem: PlanProblem, roll: float = 0.0) -> list[Array]:

@@ -125,21 +125,17 @@ def park_idle(
     for name, f in hand.fingers.items():
         if name in joints:
             continue
-        best, best_c = f.nominal, -np.inf
         candidates = [f.nominal, f.lower, f.upper, 0.5 * (f.lower + f.nominal)]
         for a in (f.lower[0], f.upper[0]):  # the first joint (abduction) at its limits
             for rest in (f.lower, f.nominal, f.upper):
                 q = rest.copy()
                 q[0] = a
                 candidates.append(q)
-        for q in candidates:
-            # exact where it could win: a trial at or below the best so far loses either way
-            c = (
-                clearance.finger_minimum(T, state.surface, name, q, best_c)
-                if clearance is not None
-                else 0.0
-            )
-            if c > best_c:
-                best, best_c = q, c
+        # exact where it could win: a trial at or below the best so far loses either way
+        best = (
+            candidates[clearance.farthest(T, state.surface, name, candidates)[0]]
+            if clearance is not None
+            else f.nominal
+        )
         joints[name] = np.array(best, dtype=float)
     return state.with_hand(T, joints)
