@@ -118,6 +118,8 @@ class KinematicChain:
         # The first chain joint's parent is root_joint (fixed URDF joints are folded into
         # placements), so its placement is expressed in root_joint's frame.
         self._T_rootframe_rootjoint = np.linalg.inv(self._F_root)
+        # Per revolute joint its axis's cross-product matrix K and K @ K (``_rodrigues``).
+        self._rodrigues_terms = [_cross_matrix(j.axis) if j.revolute else None for j in self.joints]
 
     @property
     def dof(self) -> int:
@@ -168,19 +170,21 @@ class KinematicChain:
             origins[k] = p
             axes[k] = a
             q = Q[:, k]
-            if jt.revolute:
-                R = R @ _rodrigues(jt.axis, q)
+            terms = self._rodrigues_terms[k]
+            if terms is not None:
+                R = R @ _rodrigues(*terms, q)
             else:
                 p = p + a * q[:, None]
         p_tip = p + R @ self._F_tip[:3, 3]
         R_tip = R @ self._F_tip[:3, :3]
+        # Every joint's column at once: a revolute joint's linear part is a x (p_tip - o), a
+        # prismatic joint's its axis (and no angular part).
+        revolute = np.array([jt.revolute for jt in self.joints])
+        linear = _cross_rows(axes.reshape(-1, 3), (p_tip - origins).reshape(-1, 3))
+        linear = np.where(revolute[:, None, None], linear.reshape(axes.shape), axes)
         J = np.zeros((N, 6, self.dof))
-        for k, jt in enumerate(self.joints):
-            if jt.revolute:
-                J[:, :3, k] = _cross_rows(axes[k], p_tip - origins[k])
-                J[:, 3:, k] = axes[k]
-            else:
-                J[:, :3, k] = axes[k]
+        J[:, :3, :] = linear.transpose(1, 2, 0)
+        J[:, 3:, :] = np.where(revolute[:, None, None], axes, 0.0).transpose(1, 2, 0)
         return p_tip, R_tip, J
 
     def batch_tips(self, Q: Array) -> Array:
@@ -197,8 +201,9 @@ class KinematicChain:
             M = jt.placement
             p = p + R @ M[:3, 3]
             R = R @ M[:3, :3]
-            if jt.revolute:
-                R = R @ _rodrigues(jt.axis, Q[:, k])
+            terms = self._rodrigues_terms[k]
+            if terms is not None:
+                R = R @ _rodrigues(*terms, Q[:, k])
             else:
                 p = p + (R @ jt.axis) * Q[:, k, None]
         return np.asarray(p + R @ self._F_tip[:3, 3])
@@ -214,12 +219,22 @@ def _cross_rows(a: Array, b: Array) -> Array:
     return out
 
 
-def _rodrigues(axis: Array, angles: Array) -> Array:
-    """(N, 3, 3) rotations about one fixed unit axis by N angles."""
+def _cross_matrix(axis: Array) -> tuple[Array, Array]:
+    """K = [axis]x and K @ K, the fixed terms of ``_rodrigues``."""
     K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return K, K @ K
+
+
+def _rodrigues(K: Array, KK: Array, angles: Array) -> Array:
+    """(N, 3, 3) rotations about one fixed unit axis (K its cross-product matrix, KK = K @ K)
+    by N angles."""
     s = np.sin(angles)[:, None, None]
     c = np.cos(angles)[:, None, None]
-    return np.asarray(np.eye(3) + s * K + (1.0 - c) * (K @ K))
+    return np.asarray(_EYE3 + s * K + (1.0 - c) * KK)
+
+
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
 
 
 class ChainEvaluator:

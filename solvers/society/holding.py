@@ -214,7 +214,8 @@ class HandSites(Holding):
         p, n = state.site_world(i)
         r = self.hand.finger(state.sites[i].finger).tip_radius + self.virtual_margin
         x = p + r * n
-        return inverse(T_world_palm)[:3, :3] @ x + inverse(T_world_palm)[:3, 3]
+        T_palm_world = inverse(T_world_palm)
+        return T_palm_world[:3, :3] @ x + T_palm_world[:3, 3]
 
     def solve_finger(self, finger: str, target: Array, current: Array | None) -> IKResult:
         """IK from the workspace model's best configuration for the target's bin (falling back

@@ -39,6 +39,8 @@ from solvers.subproblems.task_error import TaskErrorResult
 
 STEP_Q = 1e-6  # [rad] forward-difference step along each joint
 STEP_W = 1e-6  # [rad] forward-difference step of the palm's rotation
+# the palm's rotations by STEP_W about each of its axes
+_ROTATIONS = tuple(rotation_about(np.eye(3)[a], STEP_W) for a in range(3))
 
 
 @dataclass(frozen=True)
@@ -70,7 +72,6 @@ def capability_derivative(
 ) -> CapabilityDerivative:
     """The derivative of ``contact_system.fingertip_system``'s capability data with respect
     to the hand twist, the fingers following by the minimum-norm differential IK."""
-    rots = [rotation_about(np.eye(3)[a], STEP_W) for a in range(3)]
     dQ = np.zeros((6, len(contacts), 3, 3))
     dB, db = [], []
     for i, (c, f, q, ref) in enumerate(zip(contacts, fingers, joints, sigma_refs, strict=True)):
@@ -83,8 +84,9 @@ def capability_derivative(
             # semi-axes f_max W sigma / sigma_ref, clipped at MIN_AXIS f_max
             axes = _ellipsoid_axes(Js, Qs, f, f_max / ref, f_max)
             Xq = _ellipsoid_Q(axes, R_object_palm, F)
-            at_q = (axes[0][:1], axes[1][:1])  # the joints as they are, the hand rotated
-            Xw = np.stack([_ellipsoid_Q(at_q, R_object_palm @ R, F)[0] for R in rots])
+            # the joints as they are, the hand rotated about each axis
+            at_q = (axes[0][:1], np.repeat(axes[1][:1], len(_ROTATIONS), axis=0))
+            Xw = _ellipsoid_Q(at_q, R_object_palm @ np.stack(_ROTATIONS), F)
             d_q = (Xq[1:] - Xq[0]) / STEP_Q  # (dof, 3, 3)
             d_w = (Xw - Xq[0]) / STEP_W  # (3, 3, 3)
             dQ[:, i] = np.einsum("lab,lj->jab", d_q, L)
@@ -94,7 +96,9 @@ def capability_derivative(
             tau = f_max * ref
             Bs = np.stack([torque_polytope(J, 1.0, R_object_palm, c, tau)[0] for J in Js])
             bs = np.maximum(W, 0.0)[:, None] * tau * np.ones((1, Bs.shape[1]))
-            Bw = np.stack([torque_polytope(Js[0], 1.0, R_object_palm @ R, c, tau)[0] for R in rots])
+            Bw = np.stack(
+                [torque_polytope(Js[0], 1.0, R_object_palm @ R, c, tau)[0] for R in _ROTATIONS]
+            )
             dBi = np.einsum("lab,lj->jab", (Bs[1:] - Bs[0]) / STEP_Q, L)
             dBi[3:] += (Bw - Bs[0]) / STEP_W
             dbi = np.einsum("la,lj->ja", (bs[1:] - bs[0]) / STEP_Q, L)
@@ -122,7 +126,7 @@ def _ellipsoid_axes(
 def _ellipsoid_Q(axes: tuple[Array, Array], R_op: Array, F: Array) -> Array:
     """Q = A' A of the ellipsoids ``axes`` in the contact's force coordinates:
     F' R U diag(1 / a^2) U' R' F."""
-    U, inv_a2 = axes
+    U, inv_a2 = axes  # (N or 1, 3, 3), (N, 3); R_op (3, 3) or (N, 3, 3)
     V = R_op @ U
     P = np.einsum("nij,nj,nkj->nik", V, inv_a2, V)
     return np.asarray(F.T @ P @ F)
