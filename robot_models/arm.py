@@ -8,7 +8,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robot_models.arrays import Array
-from robot_models.chain import ChainEvaluator, KinematicChain
+from robot_models.chain import KinematicChain
+from robot_models.chain_evaluator import ChainEvaluator
 from robot_models.conditioning import Conditioning, conditioning
 from robot_models.errors import SpecError
 from robot_models.hand import nominal_configuration, require_fixed_to_root

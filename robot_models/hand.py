@@ -10,7 +10,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from robot_models.arrays import Array
-from robot_models.chain import ChainEvaluator, KinematicChain
+from robot_models.chain import KinematicChain
+from robot_models.chain_evaluator import ChainEvaluator
 from robot_models.conditioning import (
     Conditioning,
     conditioning,

@@ -206,7 +206,15 @@ def _repair(mesh: trimesh.Trimesh, hull: bool) -> list[str]:
     repairs = []
     if hull:
         n_faces = len(mesh.faces)
-        H = mesh.convex_hull
+        try:
+            H = mesh.convex_hull
+        except Exception as exc:  # Qhull: too few points, or all in a plane or a line
+            raise MeshError(
+                "the mesh has no convex hull with a volume (its points lie in a plane or a "
+                "line, or are too few)"
+            ) from exc
+        if len(H.faces) < 4 or not H.is_volume:
+            raise MeshError("the mesh's convex hull has no volume (its points lie in a plane)")
         mesh.vertices, mesh.faces = H.vertices, H.faces
         return [f"replaced by its convex hull ({len(H.faces)} faces for {n_faces})"]
     if not mesh.is_watertight:

@@ -9,6 +9,7 @@ volume, else none (the grip carries no weight).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import threading
@@ -74,7 +75,10 @@ class StoredObject:
 
 _dirs: list[Path] = []
 _files: dict[str, tuple[ObjectSpec, Path]] = {}
-_loaded: dict[tuple[str, str, float, bool], StoredObject] = {}
+# (name, file, its size and mtime, scale, hull): a file replaced under the same name (an
+# object deleted and uploaded again) is loaded again, not served from here
+_loaded: dict[tuple[str, str, int, int, float, bool], StoredObject] = {}
+_digests: dict[tuple[str, int, int, str], str] = {}  # (file, size, mtime, spec) -> digest
 _lock = threading.Lock()
 
 
@@ -146,17 +150,54 @@ def forget(name: str) -> None:
             del _loaded[key]
 
 
+def _entry(name: str) -> tuple[ObjectSpec, Path, str]:
+    entry = _specs().get(name)
+    if entry is None:
+        raise UnknownModelError("object", name, list(_specs()))
+    return entry
+
+
+def _stamp(name: str, path: Path) -> tuple[int, int]:
+    """The mesh file's size and modification time [ns] (MeshError when it is gone)."""
+    try:
+        st = path.stat()
+    except OSError as exc:
+        raise MeshError(f"the mesh of object {name!r} cannot be read: {exc.strerror}") from exc
+    return st.st_size, st.st_mtime_ns
+
+
+def object_digest(name: str) -> str:
+    """The named object's identity: the SHA-256 of its spec and its mesh file's bytes, so
+    that the name given to another mesh (deleted and uploaded again) has another digest
+    (UnknownModelError for an unknown name). Hashed once per file version."""
+    spec, path, _ = _entry(name)
+    size, mtime = _stamp(name, path)
+    key = (str(path), size, mtime, spec.to_json())
+    with _lock:
+        found = _digests.get(key)
+    if found is not None:
+        return found
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise MeshError(f"the mesh of object {name!r} cannot be read: {exc.strerror}") from exc
+    digest = hashlib.sha256(spec.to_json().encode() + b"\0" + data).hexdigest()
+    with _lock:
+        while len(_digests) >= 4 * MAX_CACHED:
+            del _digests[next(iter(_digests))]
+        _digests[key] = digest
+    return digest
+
+
 def load_object(
     name: str, scale: float = 1.0, limits: MeshLimits | None = None, hull: bool = False
 ) -> StoredObject:
     """The named object, its mesh times ``scale`` more (its spec's scale first), its convex
     hull with ``hull`` (or a spec's); loaded once per (name, file, scale, hull)."""
-    entry = _specs().get(name)
-    if entry is None:
-        raise UnknownModelError("object", name, list(_specs()))
-    spec, path, source = entry
+    spec, path, source = _entry(name)
     hull = hull or spec.hull
-    key = (name, str(path), float(scale), hull)
+    size, mtime = _stamp(name, path)
+    key = (name, str(path), size, mtime, float(scale), hull)
     with _lock:
         found = _loaded.get(key)
     if found is not None:

@@ -37,6 +37,10 @@ class Approach(WireModel):
     @classmethod
     def _unit(cls, d: list[float]) -> list[float]:
         n = math.sqrt(sum(x * x for x in d))
+        if math.isinf(n):  # the squares overflow (1e308): scaled by the largest first
+            big = max(abs(x) for x in d)
+            d = [x / big for x in d]
+            n = math.sqrt(sum(x * x for x in d))
         if not n > 1e-9:
             raise ValueError("must not be the zero vector")
         return [x / n for x in d]

@@ -11,12 +11,15 @@ from typing import Annotated, ParamSpec, TypeVar
 from fastapi import Depends, Header, Request
 from fastapi.concurrency import run_in_threadpool
 
+from robot_models.errors import UnknownModelError
+from robot_models.object_registry import object_specs
 from robot_models.registry import load_arm
+from schemas.objects import MeshObject, ObjectModel
 from schemas.plan import PlanRequest
 from service.grasping import check_end_effector
 from service.jobs import JobRunner
 from service.model_pool import ModelPool
-from service.planning import check_fingers
+from service.planning import check_fingers, model_identity, plan_id
 from service.problems import ProblemError
 from service.settings import Settings
 from service.store import Store
@@ -44,8 +47,15 @@ async def run_locked(fn: Callable[P, R], *args: P.args, **kwargs: P.kwargs) -> R
 # --- checks ---------------------------------------------------------------------------------
 
 
+# The solvers that solve second-order cone programs (the plans' and analyses' task error and
+# capability subproblems are), and those that solve QPs, by name.
+SOCP_SOLVERS = frozenset({"clarabel", "scs", "ecos", "mosek", "cvxopt", "gurobi", "copt"})
+QP_SOLVERS = SOCP_SOLVERS | {"osqp", "highs", "piqp", "proxqp", "daqp", "qoco"}
+
+
 def check_solver(name: str) -> None:
-    """A solver name must be one this installation can run (422 listing them otherwise)."""
+    """A solver name must be one this installation can run and one that solves the
+    second-order cone programs a plan and an analysis pose (422 listing them otherwise)."""
     known = sorted(set(installed()) | {"clarabel", "osqp"})
     if name.lower() not in known:
         raise ProblemError(
@@ -54,16 +64,62 @@ def check_solver(name: str) -> None:
             f"solver {name!r} is not installed; installed: {', '.join(known)}",
             "/problems/unknown-solver",
         )
+    if name.lower() not in SOCP_SOLVERS:
+        able = [k for k in known if k in SOCP_SOLVERS]
+        raise ProblemError(
+            422,
+            "Solver cannot solve cones",
+            f"solver {name!r} does not solve second-order cone programs, which the task "
+            f"error and capability subproblems are; installed ones that do: {', '.join(able)}",
+            "/problems/unknown-solver",
+        )
+
+
+def check_object(obj: ObjectModel) -> None:
+    """A mesh object over HTTP names a stored mesh that exists (422 otherwise): a file
+    ``path`` is the command line's."""
+    if not isinstance(obj, MeshObject):
+        return
+    if obj.path is not None:
+        raise ProblemError(
+            422,
+            "Mesh file path",
+            "a mesh object's path is for the command line: upload the mesh "
+            "(POST /v1/models/objects) and give its name",
+            "/problems/invalid-model-input",
+        )
+    known = object_specs()
+    if obj.name not in known:
+        raise UnknownModelError("object", str(obj.name), list(known))
 
 
 def check_plan_request(req: PlanRequest) -> None:
     """Names the request uses must exist (422 otherwise), before any worker starts: its
-    solver, hand and fingers, and arm. The worker trusts this check."""
+    solver, object, hand and fingers, and arm. The worker trusts this check."""
     check_solver(req.options.solver)
+    check_object(req.object)
     check_fingers(req)
     if req.arm is not None:
         load_arm(req.arm)
     check_end_effector(req)
+
+
+def check_plan_models(pid: str, request_json: str) -> PlanRequest:
+    """A stored plan's request, its stored mesh (if it names one) still the one the plan
+    was made on: 409 when it was deleted or replaced since, before anything is drawn,
+    exported or simulated from the plan (the plan id holds the mesh's digest)."""
+    req = PlanRequest.model_validate_json(request_json)
+    identity = model_identity(req)
+    if identity and plan_id(request_json, identity) != pid:
+        name = getattr(req.object, "name", None)
+        raise ProblemError(
+            409,
+            "Object changed",
+            f"the stored object {name!r} plan {pid!r} was made on has been deleted or "
+            "replaced since; plan again",
+            "/problems/object-changed",
+        )
+    return req
 
 
 # --- injected objects -----------------------------------------------------------------------

@@ -258,7 +258,9 @@ def render(req: PlanRequest, plan: Plan, title: str = "") -> bytes:
     forces = [float(np.linalg.norm(f)) for c in s["contacts"] if (f := c["force"]) is not None]
     scale = 0.6 * surface.bounding_radius / max(forces) if forces and max(forces) > 0 else 0.0
     fig, axes = plt.subplots(1, 2, figsize=(12, 6.2))
-    paths = np.array([t.contacts for t in plan.trajectory])  # (steps, n, 3)
+    # (steps, n, 3); a plan with no steps (unreachable from its start) shows its contacts
+    steps = [t.contacts for t in plan.trajectory] or [[c.position for c in plan.contacts]]
+    paths = np.asarray(steps, dtype=float).reshape(len(steps), -1, 3)
     coned = False
     for ax, (name, i, j) in zip(axes, VIEWS, strict=True):
         hull = ConvexHull(cloud[:, [i, j]])

@@ -34,17 +34,26 @@ def _start(uploads_dir: str, server_pid: int) -> None:
     add_spec_dir(Path(uploads_dir))
 
 
+class ModelProcessError(RuntimeError):
+    """An error in a pool process, as it crosses back (some exceptions do not unpickle):
+    ``str`` names its class for the log; ``message`` is its own text, for a client."""
+
+    @property
+    def message(self) -> str:
+        return str(self.args[1]) if len(self.args) > 1 else str(self)
+
+
 def _call(fn: Callable[..., R], args: tuple[Any, ...]) -> R:
     """``fn(*args)`` in a pool process, with the registry rescanned (uploads since). An
-    error crosses back as a RuntimeError (some exceptions do not unpickle), which the
-    server answers as an internal error: routes check their inputs before this."""
+    error crosses back as a ModelProcessError, which the server answers as an internal
+    error: routes check their inputs before this."""
     from robot_models.registry import refresh
 
     refresh()
     try:
         return fn(*args)
     except Exception as exc:
-        raise RuntimeError(f"{type(exc).__name__}: {exc}") from None
+        raise ModelProcessError(f"{type(exc).__name__}: {exc}", str(exc)) from None
 
 
 class ModelPool:

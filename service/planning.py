@@ -13,12 +13,16 @@ from pathlib import Path
 import numpy as np
 
 from robot_models.arrays import Array
+from robot_models.errors import UnknownModelError
 from robot_models.hand import Hand
+from robot_models.mesh_loading import MeshError
+from robot_models.object_registry import object_digest
 from robot_models.registry import load_arm, load_hand
 from robot_models.workspace import BuildParameters, Progress, load_or_build
 from schemas.analysis import Analysis, AnalysisRequest
 from schemas.commands import Commands, HandCommandOut
 from schemas.frames import Frames
+from schemas.objects import MeshObject
 from schemas.plan import Plan, PlanRequest
 from service.errors import InvalidRequestError
 from service.mappers.analysis import analysis_out, solver_options, task_of
@@ -39,9 +43,30 @@ from solvers.society.evaluation import HandPlacement
 from solvers.society.plan import GraspPlan, PlanProblem
 
 
-def plan_id(request_json: str) -> str:
-    """Deterministic: the same request (its JSON) gives the same id, and the same plan."""
-    return hashlib.sha256(request_json.encode()).hexdigest()[:16]
+def plan_id(request_json: str, identity: str = "") -> str:
+    """Deterministic: the same request (its JSON) on the same models (``identity``: what
+    its names stand for, ``model_identity``) gives the same id, and the same plan."""
+    text = request_json if not identity else f"{request_json}\n{identity}"
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def model_identity(req: PlanRequest) -> str:
+    """What the request's names stand for beyond its JSON: a stored mesh's content
+    (``object_digest``; "missing" for an unknown name), so that the name given to another
+    mesh gives another plan id. Empty when the request names no stored mesh: its id is its
+    JSON's alone."""
+    obj = req.object
+    if not isinstance(obj, MeshObject) or obj.name is None:
+        return ""
+    try:
+        return f"object {obj.name} {object_digest(obj.name)}"
+    except (UnknownModelError, MeshError):
+        return f"object {obj.name} missing"
+
+
+def request_plan_id(req: PlanRequest) -> str:
+    """The request's plan id (``plan_id`` of its JSON and ``model_identity``)."""
+    return plan_id(req.model_dump_json(), model_identity(req))
 
 
 def check_fingers(req: PlanRequest) -> None:
@@ -142,9 +167,9 @@ def run_plan(
     """A plan request in, the plan out (wire types). ``progress`` hears of workspace-model
     builds (the first plan of a hand builds them)."""
     if req.options.simulate is not None:  # needs the hand packets: planned with them
-        return plan_grasp(req, plan_id(req.model_dump_json()), cache_dir, params, progress).plan
+        return plan_grasp(req, request_plan_id(req), cache_dir, params, progress).plan
     result = conditioning_agent.plan(plan_problem(req, cache_dir, params, progress))
-    return arm_reach(req, plan_out(plan_id(req.model_dump_json()), req, result))
+    return arm_reach(req, plan_out(request_plan_id(req), req, result))
 
 
 ARM_FAILED_STATUSES = ("deadline", "infeasible", "unreachable")  # kept; the reach is noted

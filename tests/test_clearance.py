@@ -1,6 +1,6 @@
 """The hand's clearance (solvers.society.clearance) against a brute-force loop over every
 collision geometry with coal: the bounding-sphere pruning of ``clearances``, ``minimum`` and
-``finger_minimum`` changes no distance."""
+parking's trials change no distance."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ import trimesh
 
 from robot_models.surfaces import Cylinder, RoundedBox, Sphere
 from robot_models.surfaces.mesh import MeshSurface
-from solvers.society.clearance import _mesh_sign, hand_clearance, object_shape
+from solvers.society.clearance import hand_clearance
+from solvers.society.collision_shapes import mesh_sign, object_shape
 from solvers.society.state import GraspState, Site
 
 
@@ -43,9 +44,16 @@ def _brute_force(cl, state: GraspState) -> dict[str, float]:
             res,
         )
         if d > 0 and isinstance(state.surface, MeshSurface):
-            d = _mesh_sign(state.surface, res, d)
+            d = mesh_sign(state.surface, res, d)
         out[cl.groups[k]] = min(out.get(cl.groups[k], np.inf), d)
     return out
+
+
+def _finger_minimum(cl, T, surface, name: str, q, floor: float = -np.inf) -> float:
+    """One idle finger's least distance from its palm-frame placements, as parking tries
+    it: exact, or, once one of its geometries is at or below ``floor``, that distance."""
+    members, H = cl._placements(name, q)
+    return cl._least_of(members, T @ H, surface, floor)
 
 
 def _states(hand, surface, seed: int) -> list[GraspState]:
@@ -101,11 +109,11 @@ def test_pruned_clearances_equal_the_brute_force(which: str, request) -> None:
                 if name in holding or name not in want:
                     continue
                 T, q, d = state.T_world_palm, state.joints[name], want[name]
-                assert cl.finger_minimum(T, surface, name, q) == pytest.approx(d, abs=1e-12)
+                assert _finger_minimum(cl, T, surface, name, q) == pytest.approx(d, abs=1e-12)
                 # with a floor: exact above it, at or below it once the least is
-                low = cl.finger_minimum(T, surface, name, q, d + 0.002)
+                low = _finger_minimum(cl, T, surface, name, q, d + 0.002)
                 assert d - 1e-12 <= low <= d + 0.002
-                assert cl.finger_minimum(T, surface, name, q, d - 0.002) == pytest.approx(
+                assert _finger_minimum(cl, T, surface, name, q, d - 0.002) == pytest.approx(
                     d, abs=1e-12
                 )
     assert near > 20  # states that test the near field, where pruning matters least
@@ -115,7 +123,7 @@ def _in_turn(cl, T, surface, name, candidates) -> tuple[int, float]:
     """Parking's choice tried candidate by candidate, the best so far as the floor."""
     best, best_c = 0, -np.inf
     for j, q in enumerate(candidates):
-        c = cl.finger_minimum(T, surface, name, q, best_c)
+        c = _finger_minimum(cl, T, surface, name, q, best_c)
         if c > best_c:
             best, best_c = j, c
     return best, best_c

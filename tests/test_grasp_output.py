@@ -258,6 +258,19 @@ def test_an_unset_frames_field_leaves_the_plan_id_as_it_was() -> None:
     assert "frames" not in json.loads(req.model_dump_json())
 
 
+def test_an_approach_direction_is_normalized_without_overflow() -> None:
+    """A direction of huge components (their squares overflow) is the same unit vector as
+    its scaled-down copy; a zero one is refused; an ordinary one keeps its exact quotient."""
+    from schemas.frames import Approach
+
+    huge = Approach(direction=[1e308, 1e308, 0.0]).direction
+    assert huge == pytest.approx(Approach(direction=[1.0, 1.0, 0.0]).direction, rel=1e-15)
+    assert np.linalg.norm(huge) == pytest.approx(1.0, rel=1e-15)
+    with pytest.raises(ValueError, match="zero vector"):
+        Approach(direction=[0.0, 0.0, 0.0])
+    assert Approach(direction=[3.0, 0.0, 4.0]).direction == [3.0 / 5.0, 0.0, 4.0 / 5.0]
+
+
 @pytest.mark.slow
 def test_the_arm_reach_uses_the_base_pose(fig5) -> None:
     """The plan's arm reach check aims at the hand pose in the base frame: the PUMA reaches

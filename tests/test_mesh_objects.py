@@ -435,3 +435,74 @@ def test_a_path_in_a_request_file_is_relative_to_that_file(tmp_path) -> None:
     other = resolve_mesh_file(cyl, str(tmp_path / "box_m.stl"), "unused.json")
     assert other.object.type == "mesh" and other.object.mass == 0.2
     assert other.object.pose == cyl.object.pose
+
+
+def test_a_plan_on_a_mesh_deleted_or_replaced_since_is_refused_not_redrawn(server) -> None:
+    """A plan keeps the mesh it was made on: once its stored mesh is deleted, its figure,
+    scene, grasp export and simulation are 409 problems (not 500s), the same request is
+    refused before any worker (unknown object), and after another mesh is uploaded under
+    the name the same request is a new plan on the new mesh, not the old plan served from
+    the store."""
+    import json
+
+    import httpx
+
+    from tests.test_hostile_inputs import refused
+
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
+    assert _upload(server, exported(ball, "stl"), json.dumps({"name": "ball"})).status_code == 201
+    plan = {
+        "hand": None,
+        "object": {"type": "mesh", "name": "ball", "pose": {"position": [0.5, 0, 0.3]}},
+        "fingers": ["a", "b"],
+        "fixed_contacts": ["a"],
+        "task": {"stability": [1, 1, 1, 1, 1, 1]},
+        "initial": {
+            "contacts": {"a": {"position": [0.6, 0, 0.3]}, "b": {"position": [0.4, 0.01, 0.3]}}
+        },
+        "options": {"max_iterations": 5},
+    }
+    first = httpx.post(server.url + "/v1/plans", json=plan, timeout=120)
+    assert first.status_code == 201, first.text
+    url = server.url + first.headers["location"]
+    assert httpx.get(url + "/figure.png", timeout=120).status_code == 200
+    assert httpx.delete(server.url + "/v1/models/objects/ball").status_code == 204
+    for r in (
+        httpx.get(url + "/figure.png", timeout=60),
+        httpx.get(url + "/scene.glb", timeout=60),
+        httpx.post(url + "/simulations", json={}, timeout=60),
+    ):
+        assert refused(r, 409)["type"].endswith("/problems/object-changed")
+    again = httpx.post(server.url + "/v1/plans", json=plan, timeout=60)
+    assert refused(again, 422)["type"].endswith("/problems/unknown-model")
+    # another mesh under the same name: a cube 8 cm wide, its faces 4 cm from its centre
+    cube = trimesh.creation.box(extents=[0.08, 0.08, 0.08])
+    assert _upload(server, exported(cube, "stl"), json.dumps({"name": "ball"})).status_code == 201
+    second = httpx.post(server.url + "/v1/plans", json=plan, timeout=120)
+    assert second.status_code == 201, second.text
+    assert second.json()["id"] != first.json()["id"]
+    a = np.array(second.json()["contacts"][0]["position"])  # the fixed site, on the cube
+    np.testing.assert_allclose(a, [0.54, 0.0, 0.3], atol=1e-6)
+    np.testing.assert_allclose(first.json()["contacts"][0]["position"], [0.55, 0.0, 0.3], atol=2e-3)
+    assert httpx.delete(server.url + "/v1/models/objects/ball").status_code == 204
+
+
+def test_a_flat_mesh_has_no_hull_and_a_qp_solver_plans_nothing(server) -> None:
+    """One triangle asked for its convex hull, and a plan with a solver that solves no
+    cones: 422 problems that say why, before any worker."""
+    import httpx
+
+    from tests.test_hostile_inputs import refused
+
+    tri = "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+    tri += "endloop\nendfacet\nendsolid t\n"
+    r = _upload(server, tri.encode(), '{"name": "trih", "repair": "convex_hull"}')
+    assert "convex hull" in refused(r, 422)["detail"]
+    doc = {
+        "hand": None,
+        "object": {"type": "sphere", "radius": 0.05},
+        "fingers": ["a", "b"],
+        "options": {"solver": "osqp"},
+    }
+    r = httpx.post(server.url + "/v1/plans", json=doc, timeout=60)
+    assert "second-order cone" in refused(r, 422)["detail"]

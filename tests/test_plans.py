@@ -302,13 +302,16 @@ def test_bad_plan_requests_exit_2(tmp_path, capsys, workspace_cache, patch, need
     "options,status", [({"deadline_s": 1e-6}, "deadline"), ({"max_iterations": 2}, "stalled")]
 )
 def test_deadline_and_stall_end_a_plan_with_its_status(workspace_cache, options, status) -> None:
-    """A plan cut short is a result with a status (and a valid grasp), not an error."""
+    """A plan cut short is a result with a status (and a valid grasp), not an error; one
+    cut by its deadline says so."""
     cache, params = workspace_cache
     doc = json.loads((EXAMPLES / "fig6_index_minus_y.json").read_text())
     doc["options"] = options
     plan = run_plan(PlanRequest.model_validate(doc), cache, params)
     assert plan.status == status
     assert plan.metrics.task_error is not None and plan.contacts
+    if status == "deadline":
+        assert plan.message.startswith("the deadline (1e-06 s) passed after")
 
 
 def test_unreachable_initial_contacts_are_a_status(workspace_cache) -> None:
@@ -367,3 +370,34 @@ def test_the_papers_error_model_plans_the_four_experiments(workspace_cache, name
     assert all(e is not None and np.isfinite(e) for e in errors)
     assert errors[-1] <= errors[0] + 1e-9
     assert plan.metrics.task_error is not None and np.isfinite(plan.metrics.task_error)
+
+
+def test_a_force_limit_bounds_a_hands_fingertips_too(workspace_cache) -> None:
+    """``options.force_limit`` is the largest force per contact with a hand as without one:
+    unset, the hand's own limit bounds the fingertips' capability ellipsoids; set, the
+    request's does, and every ellipsoid's semi-axes scale with it (A = diag(1/a) U' F)."""
+    from dataclasses import replace
+
+    from service.planning import plan_problem
+    from solvers.society.grasp_model import GraspModel
+    from solvers.society.initial_state import initial_state
+    from solvers.subproblems.task import TaskSet
+
+    cache, params = workspace_cache
+    doc = json.loads((EXAMPLES / "fig7_thumb_index.json").read_text())
+    hand = load_hand(doc["hand"])
+    systems = {}
+    for limit in (None, 0.25):
+        if limit is not None:
+            doc["options"] = {"force_limit": limit}
+        problem = plan_problem(PlanRequest.model_validate(doc), cache, params)
+        tasks = TaskSet(np.eye(6))
+        model = GraspModel(problem.hand, problem.workspaces, tasks, np.zeros(6), problem.settings)
+        assert model.hand_sites is not None
+        assert model.hand_sites.force_limit == (hand.spec.force_limit if limit is None else limit)
+        state = initial_state(problem)
+        solved = model.hand_sites.solve_fingers(state, state.T_world_palm)
+        assert solved is not None
+        systems[limit] = model.system(replace(state, joints=solved[0]))
+    ratio = hand.spec.force_limit / 0.25
+    np.testing.assert_allclose(systems[0.25].A, systems[None].A * ratio, rtol=1e-12)

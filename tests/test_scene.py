@@ -7,6 +7,7 @@ spheres and link segments and says so."""
 from __future__ import annotations
 
 import io
+import json
 import re
 
 import numpy as np
@@ -197,3 +198,22 @@ def test_the_plan_command_writes_the_scene(tmp_path) -> None:
     for c in plan.contacts:
         T = world(scene, f"contact/{c.finger}")
         np.testing.assert_allclose(T[:3, 3], c.position, atol=1e-9)
+
+
+def test_a_plan_with_no_steps_has_a_scene_and_a_figure(workspace_cache) -> None:
+    """A plan unreachable from its start (its thumb's site far off the object's surface
+    coordinates) has no trajectory steps: its scene and its figure are still made, the
+    scene with no steps to play and the hand where the plan leaves it."""
+    from service.figures import render
+
+    cache, params = workspace_cache
+    body = json.loads((examples_dir() / "fig7_thumb_index.json").read_text())
+    body["initial"] = {"contacts": {"thumb": {"u": 10000.0, "v": 10000.0}}}
+    req = PlanRequest.model_validate(body)
+    plan = run_plan(req, cache, params)
+    assert plan.status == "unreachable" and plan.trajectory == []
+    scene = trimesh.load(io.BytesIO(scene_glb(req, plan)), file_type="glb")
+    assert scene.metadata["steps"] == []
+    assert np.allclose(world(scene, "hand_frame"), np.array(plan.hand_pose.matrix).reshape(4, 4))
+    png = render(req, plan)
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"

@@ -23,10 +23,21 @@ from schemas.plan import PlanRequest
 MAX_EXPANSION = 1_000_000  # requests one generator line may give
 
 
-def plan_id(request_json: str) -> str:
+def plan_id(request_json: str, identity: str = "") -> str:
     """``service.planning.plan_id`` (the same hash, tested to agree), without importing the
     planner into the process that only reads the input."""
-    return hashlib.sha256(request_json.encode()).hexdigest()[:16]
+    text = request_json if not identity else f"{request_json}\n{identity}"
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _identity(req: PlanRequest) -> str:
+    """``service.planning.model_identity``: a stored mesh's content, the mesh registry
+    imported only for a request that names one."""
+    if getattr(req.object, "name", None) is None:
+        return ""
+    from service.planning import model_identity
+
+    return model_identity(req)
 
 
 @dataclass(frozen=True)
@@ -57,7 +68,7 @@ def task_of(doc: Any, line: int, index: int = 0) -> Task:
     """The task of one request document (a ValidationError when it is not a request)."""
     req = PlanRequest.model_validate(doc)
     text = req.model_dump_json()
-    return Task(plan_id(text), line, index, text, req.options.deadline_s)
+    return Task(plan_id(text, _identity(req)), line, index, text, req.options.deadline_s)
 
 
 def _merge(base: dict[str, Any], patch: dict[str, Any]) -> dict[str, Any]:

@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from schemas.simulation import SimulationOptions
     from service.cli.common import UsageError
     from service.cli.mesh_files import resolve_mesh_file
-    from service.planning import check_fingers, plan_grasp, plan_id
+    from service.planning import check_fingers, plan_grasp, request_plan_id
     from service.settings import get_settings
     from service.simulation import plan_hand_commands, run_simulation
 
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         request = resolve_mesh_file(load_request(args.plan, PlanRequest), None, args.plan)
         check_fingers(request)
-        pid = plan_id(request.model_dump_json())
+        pid = request_plan_id(request)
         planned = plan_grasp(
             request, pid, get_settings().cache_dir, build_parameters(), progress_line
         )

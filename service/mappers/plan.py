@@ -23,12 +23,13 @@ from solvers.society.plan import TrajectoryStep as DomainStep
 
 def plan_settings(req: PlanRequest, surface: Surface, hand: Hand | None) -> PlanSettings:
     """The request's options; an unset torque scale is the object's bounding radius [m], an
-    unset force limit the hand's (1 without a hand) [N]."""
+    unset force limit the hand's (1 without a hand) [N]: a limit the request sets bounds a
+    hand's fingertips too."""
     o = req.options
     return PlanSettings(
         friction=req.friction,
         torque_scale=req.task.torque_scale or surface.bounding_radius,
-        force_limit=o.force_limit or (hand.spec.force_limit if hand is not None else 1.0),
+        force_limit=o.force_limit,
         capability=o.capability,
         virtual_margin=o.virtual_margin,
         error_model=o.error_model,

@@ -11,7 +11,7 @@ from fastapi.responses import JSONResponse
 from robot_models.registry import load_arm
 from schemas.grasp import Grasp, JointTrajectory
 from schemas.plan import Plan, PlanRequest
-from service.deps import ModelPoolDep, StoreDep
+from service.deps import ModelPoolDep, StoreDep, check_plan_models
 from service.problems import PROBLEM_RESPONSES, ProblemError
 from service.store import Store
 
@@ -25,7 +25,7 @@ def _stored(store: Store, plan_id: str) -> tuple[PlanRequest, str]:
         raise ProblemError(404, "No such plan", f"no plan {plan_id!r}")
     if row.state != "done" or row.plan is None:
         raise ProblemError(409, "Plan not ready", f"plan {plan_id!r} is {row.state}")
-    req = PlanRequest.model_validate_json(row.request)
+    req = check_plan_models(plan_id, row.request)
     plan = Plan.model_validate_json(row.plan)
     if plan.hand is None or plan.hand_pose is None:
         raise ProblemError(

@@ -15,7 +15,14 @@ from schemas.frames import Frames
 from schemas.plan import Plan, PlanRequest
 from schemas.service import Job, Problem
 from service import planning
-from service.deps import ModelPoolDep, RunnerDep, StoreDep, WriteAccess, check_plan_request
+from service.deps import (
+    ModelPoolDep,
+    RunnerDep,
+    StoreDep,
+    WriteAccess,
+    check_plan_models,
+    check_plan_request,
+)
 from service.errors import FAILURE_STATUS, FailureKind
 from service.mappers.commands import hand_commands_of, stored_hand_commands
 from service.problems import MEDIA, PROBLEM_RESPONSES, ProblemError
@@ -114,7 +121,7 @@ async def create_plan(
     request identical to one being planned waits for that plan (or, async, gets its job)."""
     check_plan_request(req)
     request_json = req.model_dump_json()
-    pid = planning.plan_id(request_json)
+    pid = planning.plan_id(request_json, planning.model_identity(req))
     row = store.get(pid)
     if row is not None and row.state == "done" and row.plan is not None:
         return _created(pid, row.plan)
@@ -259,5 +266,6 @@ def _figure(plan_json: str, request_json: str, plan_id: str) -> bytes:
 )
 async def get_plan_figure(plan_id: str, store: StoreDep, models: ModelPoolDep) -> Response:
     row, plan_json = _stored(store, plan_id)
+    check_plan_models(plan_id, row.request)
     png = await models.run(_figure, plan_json, row.request, plan_id)
     return Response(png, media_type="image/png")

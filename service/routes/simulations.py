@@ -14,8 +14,9 @@ from fastapi.responses import JSONResponse
 from schemas.plan import Plan, PlanRequest
 from schemas.service import Job, Problem
 from schemas.simulation import Simulation, SimulationOptions, SimulationRequest
-from service.deps import ModelPoolDep, StoreDep, WriteAccess
+from service.deps import ModelPoolDep, StoreDep, WriteAccess, check_plan_models
 from service.mappers.commands import hand_commands_of
+from service.model_pool import ModelProcessError
 from service.problems import MEDIA, PROBLEM_RESPONSES, ProblemError
 from service.simulation import plan_hand_commands, run_simulation, simulation_id
 from service.store import SimulationRow, Store
@@ -47,7 +48,9 @@ async def _run(
         result = await models.run(_simulate, *args)
     except ProblemError as exc:  # the model process died
         store.set_simulation(sim_id, "failed", None, exc.detail or exc.title)
-    except Exception as exc:  # a failed job, never a 500
+    except ModelProcessError as exc:  # a failed job, never a 500
+        store.set_simulation(sim_id, "failed", None, f"the simulation failed: {exc.message}")
+    except Exception as exc:
         store.set_simulation(sim_id, "failed", None, f"the simulation failed: {exc}")
     else:
         store.set_simulation(sim_id, "done", result)
@@ -100,6 +103,7 @@ async def create_simulation(
         raise ProblemError(404, "No such plan", f"no plan {plan_id!r}")
     if row.state != "done" or row.plan is None:
         raise ProblemError(409, "Plan not ready", f"plan {plan_id!r} is {row.state}")
+    check_plan_models(plan_id, row.request)
     options = (body or SimulationRequest()).options
     sim_id = simulation_id(plan_id, options)
     sim = store.get_simulation(sim_id)

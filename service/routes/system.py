@@ -7,15 +7,12 @@ from importlib.metadata import version
 from fastapi import APIRouter
 
 from schemas.service import Health, Problem, SolverInfo
-from service.deps import RunnerDep, StoreDep
+from service.deps import QP_SOLVERS, SOCP_SOLVERS, RunnerDep, StoreDep
 from service.problems import MEDIA
 from service.store import StoreUnavailableError
 from solvers.programs.cvx import installed
 
 router = APIRouter(tags=["system"])
-
-SOCP = {"clarabel", "scs", "ecos", "mosek", "cvxopt", "gurobi", "copt"}
-QP = SOCP | {"osqp", "highs", "piqp", "proxqp", "daqp", "qoco"}
 
 
 @router.get("/v1/solvers", operation_id="list_solvers", response_model=list[SolverInfo])
@@ -27,7 +24,8 @@ async def list_solvers() -> list[SolverInfo]:
         paths = (["direct"] if n in ("clarabel", "osqp") else []) + (
             ["cvxpy"] if n in installed() else []
         )
-        problems = [k for k, members in (("socp", SOCP), ("qp", QP)) if n in members]
+        kinds = (("socp", SOCP_SOLVERS), ("qp", QP_SOLVERS))
+        problems = [k for k, members in kinds if n in members]
         out.append(SolverInfo(name=n, paths=paths, problems=problems))  # type: ignore[arg-type]
     return out
 

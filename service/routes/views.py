@@ -12,7 +12,7 @@ from fastapi.staticfiles import StaticFiles
 
 from schemas.plan import Plan, PlanRequest
 from schemas.service import Problem
-from service.deps import ModelPoolDep, StoreDep
+from service.deps import ModelPoolDep, StoreDep, check_plan_models
 from service.problems import MEDIA, PROBLEM_RESPONSES, ProblemError
 from service.routes.plans import UNAVAILABLE
 from service.store import JobRow, Store
@@ -59,6 +59,7 @@ async def get_plan_scene(plan_id: str, store: StoreDep, models: ModelPoolDep) ->
     friction cone, the hand frame's path; named nodes, world frame, metres, +z up. The
     scene's extras carry the trajectory (the moving nodes' transforms per step)."""
     row, plan_json = _done(store, plan_id)
+    check_plan_models(plan_id, row.request)
     glb = await models.run(_scene, plan_json, row.request)
     return Response(
         glb,

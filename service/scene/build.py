@@ -225,6 +225,8 @@ def _step_configurations(b: _Builder, hand: Hand, idx: list[int]) -> list[Array]
     by the tip radius along the outward normal) by fingertip IK from the final joints; the
     last step is the plan's own joints."""
     plan = b.plan
+    if not idx:  # no steps (a plan unreachable from its start): no configurations
+        return []
     surface = surface_of(b.req.object)
     R = pose_to_matrix(b.req.object.pose)[:3, :3]
     q_final = _final_q(hand, plan)

@@ -21,31 +21,17 @@ import pinocchio as pin
 from robot_models.arrays import Array
 from robot_models.hand import Hand
 from robot_models.spec import ERD_PREFIX, example_robot_data_dir
-from robot_models.surfaces import Cylinder, Ellipsoid, RoundedBox, Sphere, Surface
+from robot_models.surfaces import Surface
 from robot_models.surfaces.mesh import MeshSurface
 from robot_models.transforms import inverse
 from solvers.errors import SubproblemError
+from solvers.society.collision_shapes import bounding_sphere, mesh_sign, object_shape
 from solvers.society.state import GraspState
-
-
-def object_shape(surface: Surface) -> coal.CollisionGeometry:
-    if isinstance(surface, Cylinder):
-        return coal.Cylinder(surface.radius, surface.height)
-    if isinstance(surface, Sphere):
-        return coal.Sphere(surface.radius)
-    if isinstance(surface, Ellipsoid):
-        return coal.Ellipsoid(*surface.semi_axes)
-    if isinstance(surface, RoundedBox):
-        return coal.Box(*(2 * surface.half_extents))
-    if isinstance(surface, MeshSurface):
-        return surface.collision_geometry
-    raise SubproblemError(f"no collision shape for a {surface.kind}")
-
 
 # a surface, its coal shape and pose, its bounding sphere's world centre and radius [m]
 _ObjectModel = tuple[Surface, coal.CollisionGeometry, coal.Transform3s, Array, float]
 
-PLACEMENTS_KEPT = 1024  # (finger, joints) placements kept for ``finger_minimum``
+PLACEMENTS_KEPT = 1024  # (finger, joints) placements kept for ``farthest``
 DISTAL_TOLERANCE = 0.0005  # [m] how much nearer than the fingertip a distal link may be
 
 
@@ -100,7 +86,7 @@ class HandClearance:
         # finger's joint indices.
         self._geometries = [o.geometry for o in objects]
         self._parents = [o.parentJoint for o in objects]
-        bounds = [_bounding_sphere(g) for g in self._geometries]
+        bounds = [bounding_sphere(g) for g in self._geometries]
         self._centres = np.array([c for c, _ in bounds]).reshape(-1, 3)
         self._radii = np.array([r for _, r in bounds])
         self._members: dict[str, list[int]] = {}
@@ -158,25 +144,16 @@ class HandClearance:
             out.append(self._least_of(ks, M, surface, -np.inf))
         return out
 
-    def finger_minimum(
-        self, T_world_palm: Array, surface: Surface, finger: str, q: Array, floor: float = -np.inf
-    ) -> float:
-        """The least distance [m] of ``finger``'s geometry (holding no site) at joints ``q``
-        with the palm at ``T_world_palm``, or, as soon as one of its geometries is found at
-        or below ``floor``, that distance: enough to tell whether the least exceeds
-        ``floor``. The placements at ``q`` are found once per joint set (``park_idle`` tries
-        the same few at every hand pose), so the call needs no kinematics."""
-        members, H = self._placements(finger, q)
-        return self._least_of(members, T_world_palm @ H, surface, floor)
-
     def farthest(
         self, T_world_palm: Array, surface: Surface, finger: str, candidates: Sequence[Array]
     ) -> tuple[int, float]:
         """Which of ``candidates`` (joint sets of ``finger``, holding no site) keeps it
         farthest from the object, the first of equals, and its least distance [m]: the
-        choice of trying them in turn with ``finger_minimum``, the best so far as the floor
-        (a trial is exact where it could win), bit for bit, with every candidate's bounding
-        spheres placed in one array pass instead of one per trial."""
+        choice of trying them in turn (each trial stops at its first geometry at or below
+        the best so far, so it is exact where it could win), bit for bit, with every
+        candidate's bounding spheres placed in one array pass instead of one per trial. The
+        placements at each joint set are found once (parking tries the same few at every
+        hand pose), so the call needs no kinematics."""
         if not candidates:
             raise SubproblemError("no joint sets to choose from")
         placed = [self._placements(finger, q) for q in candidates]
@@ -242,7 +219,7 @@ class HandClearance:
         if found is None or found[0] is not surface:
             shape = object_shape(surface)
             P = surface.pose
-            c, r = _bounding_sphere(shape)
+            c, r = bounding_sphere(shape)
             T_obj = coal.Transform3s(P[:3, :3], P[:3, 3])
             found = self._object = (surface, shape, T_obj, P[:3, :3] @ c + P[:3, 3], r)
         return found
@@ -266,7 +243,7 @@ class HandClearance:
             self._res,
         )
         if d > 0 and isinstance(surface, MeshSurface):
-            d = _mesh_sign(surface, self._res, d)
+            d = mesh_sign(surface, self._res, d)
         return float(d)
 
     def distal(
@@ -303,24 +280,6 @@ class HandClearance:
             if link < gaps[site.finger] - tolerance:
                 out.append(site.finger)
         return tuple(out)
-
-
-def _bounding_sphere(geometry: coal.CollisionGeometry) -> tuple[Array, float]:
-    """A sphere holding the geometry, in its own frame: its centre and radius [m]."""
-    geometry.computeLocalAABB()
-    return np.array(geometry.aabb_center, dtype=float), float(geometry.aabb_radius)
-
-
-def _mesh_sign(surface: MeshSurface, res: coal.DistanceResult, d: float) -> float:
-    """d, or -d when the hand's nearest point lies inside the mesh (object frame)."""
-    q = surface.to_object(res.getNearestPoint1())
-    p = surface.to_object(res.getNearestPoint2())
-    # coal names the mesh's triangle in b1 when the hand's geometry is a primitive (b2 is
-    # then -1), in b2 when both are meshes.
-    face = int(res.b2) if res.b2 >= 0 else int(res.b1)
-    if 0 <= face < len(surface.faces):
-        return d if surface.outside_near(q, p, face) else -d
-    return d if not surface.inside(q) else -d
 
 
 _CLEARANCE: dict[str, HandClearance] = {}

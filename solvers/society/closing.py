@@ -57,9 +57,8 @@ TIE = 1e-9  # the ranked pass re-scans combinations this close to its choice exa
 @dataclass(frozen=True)
 class Touch:
     """Where a finger's fingertip first meets the object along one closing sweep: the
-    fingertip's centre there, the finger's joints and the outward normal of the surface
-    point nearest the centre; the surface point itself is found when asked (only the
-    chosen combination's are: the choice compares normals)."""
+    fingertip's centre, the joints and the normal of the surface point nearest the centre,
+    the point itself found when asked (the choice compares normals: only the chosen's)."""
 
     surface: Surface
     tip: Array  # object frame

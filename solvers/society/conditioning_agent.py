@@ -39,6 +39,8 @@ from solvers.society.starts import STARTS_KEPT, push_starts, ranked_starts
 from solvers.society.state import GraspState
 from solvers.subproblems.task_error import TaskErrorResult
 
+DEADLINE_MESSAGE = "the deadline ({:g} s) passed after {} iterations: the state reached then"
+
 
 def _held(plan: GraspPlan) -> bool:
     """The task met with a grip that holds through the pushes (or needs none)."""
@@ -263,7 +265,9 @@ class ConditioningAgent:
             model.counter.add(info)
         if status in ("best_effort", "stalled") and ev.task_met and ev.holds:
             status = "met"
-        if status in ("best_effort", "stalled", "met"):
+        if status == "deadline" and not message:
+            message = DEADLINE_MESSAGE.format(self.problem.deadline_s, it)
+        if status in ("best_effort", "stalled", "met", "deadline"):
             message = "; ".join(m for m in (message, ev.verdict) if m)
         clearance: dict[str, float] = {}
         distal: tuple[str, ...] = ()

@@ -31,7 +31,9 @@ SCREEN_TOLERANCE = 1e-4  # ranking starts: 8 interior-point iterations instead o
 class PlanSettings:
     friction: float = 0.5
     torque_scale: float = 0.0508  # [m]
-    force_limit: float = 1.0  # [N] per contact without a hand (the paper's unit normal)
+    # [N] the largest force per contact: a hand's fingertips (None: the hand's own limit),
+    # a contact without a hand (None: 1, the paper's unit normal)
+    force_limit: float | None = None
     capability: str = "ellipsoid"  # or "torque"
     virtual_margin: float = 0.003  # [m] the virtual object's extra radius
     error_model: str = "socp"
@@ -69,12 +71,13 @@ class GraspModel:
         self.hand_sites: HandSites | None = None
         self.holding: Holding
         if hand is None:
-            self.holding = FreeSites(settings.force_limit, settings.grip_limit)
+            limit = 1.0 if settings.force_limit is None else settings.force_limit
+            self.holding = FreeSites(limit, settings.grip_limit)
         else:
             self.hand_sites = HandSites(
                 hand,
                 workspaces,
-                hand.spec.force_limit,
+                hand.spec.force_limit if settings.force_limit is None else settings.force_limit,
                 settings.capability,
                 settings.virtual_margin,
                 settings.qp_options,
