@@ -254,9 +254,13 @@ def test_first_within_equals_the_point_by_point_distances(
 
 
 @pytest.mark.parametrize("which", ["sphere_mesh", "bumpy_mesh"])
-def test_project_normal_is_the_projections_normal(which: str, request) -> None:
-    """A mesh's ``project_normal`` is its ``project``'s Phong normal, bit for bit."""
+def test_a_projection_is_the_projected_point(which: str, request) -> None:
+    """A mesh's ``projection`` is its ``project``: the Phong normal and the point's rates,
+    bit for bit."""
     mesh = request.getfixturevalue(which)
     rng = np.random.default_rng(5)
     for x in rng.normal(size=(60, 3)) * mesh.bounding_radius:
-        assert np.array_equal(mesh.project_normal(x), mesh.project(x).normal)
+        pr, want = mesh.projection(x), mesh.project(x)
+        assert np.array_equal(pr.normal, want.normal)
+        assert np.array_equal(pr.point.dn_ds, want.dn_ds)
+        assert np.array_equal(pr.point.shape_operator, want.shape_operator)

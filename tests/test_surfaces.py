@@ -3,6 +3,8 @@ differences."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -235,13 +237,27 @@ def test_bad_shapes_are_typed_errors(make) -> None:
         make()
 
 
-def test_project_normal_is_the_projections_normal_bit_for_bit(shape: Surface) -> None:
-    """``project_normal`` (no tangent frame) returns ``project(x).normal`` exactly, for points
-    inside, outside, near the surface and on every patch (the closing search compares the
-    touches' normals with it and projects only the chosen)."""
+def _same_point(a, b) -> bool:
+    """Two surface points equal field by field, to the last bit."""
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            if x is None or y is None or not np.array_equal(x, y):
+                return False
+        elif x != y:
+            return False
+    return True
+
+
+def test_a_projection_is_the_projected_point_bit_for_bit(shape: Surface) -> None:
+    """``projection(x)``: its normal at once and its point when asked are ``project(x)``'s,
+    every field to the last bit, for points inside, outside, near the surface and on every
+    patch (the closing search compares the touches' normals and keeps the chosen points)."""
     X = np.vstack([_probe_points(shape, 200, 3), _probe_points(shape, 50, 4) * 0.2])
     for x in X:
-        assert np.array_equal(shape.project_normal(x), shape.project(x).normal)
+        pr, want = shape.projection(x), shape.project(x)
+        assert np.array_equal(pr.normal, want.normal)
+        assert _same_point(pr.point, want) and pr.point is pr.point  # made once
 
 
 def test_bad_points_are_typed_errors() -> None:
@@ -250,6 +266,6 @@ def test_bad_points_are_typed_errors() -> None:
     with pytest.raises(ShapeError):
         Sphere(0.1).project([0, 0])
     with pytest.raises(ShapeError):
-        Cylinder().project_normal([np.inf, 0, 0])
+        Cylinder().projection([np.inf, 0, 0])
     with pytest.raises(ShapeError):
         RoundedBox([0.1, 0.1, 0.1], 0.01).point_at(0.0, 0.0)

@@ -15,6 +15,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -59,6 +60,23 @@ class SurfacePoint:
     def frame(self) -> Array:
         """(3, 3) rotation whose columns are t1, t2, n."""
         return np.column_stack([self.t1, self.t2, self.normal])
+
+
+class Projection:
+    """A surface point found by projection: its outward ``normal`` at once, the whole
+    ``point`` (its tangent frame and rates) when first asked, from the same pieces."""
+
+    __slots__ = ("_parts", "_point", "normal")
+
+    def __init__(self, parts: tuple[Any, ...] = (), point: SurfacePoint | None = None) -> None:
+        self._parts, self._point = parts, point
+        self.normal: Array = point.normal if point is not None else parts[1]
+
+    @property
+    def point(self) -> SurfacePoint:
+        if self._point is None:
+            self._point = Surface._point(*self._parts)
+        return self._point
 
 
 def tangent_frame(n: Array, S: Array) -> tuple[Array, Array, Array, Array, Array]:
@@ -144,36 +162,34 @@ class Surface(ABC):
     # --- common API ---------------------------------------------------------------------
     def project(self, x: ArrayLike) -> SurfacePoint:
         """The closest surface point to the object-frame point x (inside or outside)."""
+        return self._point(*self._projected(x))
+
+    def projection(self, x: ArrayLike) -> Projection:
+        """``project(x)`` with its outward normal now and its surface point (the tangent
+        frame and its rates) when asked, bit for bit the same: for a search that compares
+        the normals of many points and keeps few (the closing search's touches)."""
+        return Projection(self._projected(x))
+
+    def _projected(self, x: ArrayLike) -> tuple[Any, ...]:
+        """``_point``'s arguments for the closest surface point to x."""
         x = np.asarray(x, dtype=float)
         if x.shape != (3,) or not np.all(np.isfinite(x)):
             raise ShapeError(f"a point must be 3 finite numbers, got {np.asarray(x).tolist()}")
         if self.has_coordinates:
             p, _, _, patch = self._closest(x)
-            return self.point_at(*self._coordinates(p, patch))
-        p, n, S, patch = self._closest(x)
-        return self._point(p, n, S, patch)
+            return self._at_coordinates(*self._coordinates(p, patch))
+        return self._closest(x)
 
-    def project_normal(self, x: ArrayLike) -> Array:
-        """The outward normal (3,) of ``project(x)``, bit for bit, without the rest of its
-        surface point (the tangent frame and its rates): what a search that compares the
-        normals of many points needs of each (the closing search's touches)."""
-        x = np.asarray(x, dtype=float)
-        if x.shape != (3,) or not np.all(np.isfinite(x)):
-            raise ShapeError(f"a point must be 3 finite numbers, got {np.asarray(x).tolist()}")
-        p, n, _, patch = self._closest(x)
-        if self.has_coordinates:
-            u, v = self._coordinates(p, patch)
-            if not (np.isfinite(u) and np.isfinite(v)):
-                raise ShapeError(f"surface coordinates must be finite, got ({u}, {v})")
-            return self._at(float(u), float(v))[1]
-        return n
-
-    def point_at(self, u: float, v: float) -> SurfacePoint:
-        """The surface point at coordinates (u, v), with the rates along u and v."""
+    def _at_coordinates(self, u: float, v: float) -> tuple[Any, ...]:
+        """``_point``'s arguments at coordinates (u, v)."""
         if not (np.isfinite(u) and np.isfinite(v)):
             raise ShapeError(f"surface coordinates must be finite, got ({u}, {v})")
         p, n, S, patch, dp_duv, dn_duv = self._at(float(u), float(v))
-        return self._point(p, n, S, patch, (float(u), float(v)), dp_duv, dn_duv)
+        return p, n, S, patch, (float(u), float(v)), dp_duv, dn_duv
+
+    def point_at(self, u: float, v: float) -> SurfacePoint:
+        """The surface point at coordinates (u, v), with the rates along u and v."""
+        return self._point(*self._at_coordinates(u, v))
 
     def signed_distance(self, x: ArrayLike) -> float:
         """Distance [m] from the object-frame point x to the surface, negative inside."""

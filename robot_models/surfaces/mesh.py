@@ -35,7 +35,7 @@ from scipy.sparse.csgraph import connected_components
 
 from robot_models.arrays import Array, IntArray
 from robot_models.errors import ShapeError
-from robot_models.surfaces.base import Surface, SurfacePoint
+from robot_models.surfaces.base import Projection, Surface, SurfacePoint
 from robot_models.surfaces.mesh_normals import corner_normals, tangent_rates
 
 MIN_FACES = 4
@@ -234,6 +234,10 @@ class MeshSurface(Surface):
         p, face, _ = self.closest_face(x)
         n, J = self.smooth_normal(p, face)
         return p, n, J, f"face {face}"
+
+    def projection(self, x: ArrayLike) -> Projection:
+        """``project(x)`` whole at once (a mesh's closest point is most of its cost)."""
+        return Projection(point=self.project(x))
 
     def project(self, x: ArrayLike) -> SurfacePoint:
         """The closest surface point to the object-frame point x, with the Phong normal and

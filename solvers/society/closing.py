@@ -28,13 +28,12 @@ import math
 import weakref
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
-from functools import cached_property
 
 import numpy as np
 
 from robot_models.arrays import Array
 from robot_models.hand import Hand
-from robot_models.surfaces.base import Surface, SurfacePoint
+from robot_models.surfaces.base import Projection, SurfacePoint
 from solvers.society.clearance import DISTAL_TOLERANCE, HandClearance
 from solvers.society.holding import HandSites
 from solvers.society.initial_state import auto_hand_pose, park_idle, rolled_pose
@@ -57,18 +56,19 @@ TIE = 1e-9  # the ranked pass re-scans combinations this close to its choice exa
 @dataclass(frozen=True)
 class Touch:
     """Where a finger's fingertip first meets the object along one closing sweep: the
-    fingertip's centre, the joints and the normal of the surface point nearest the centre,
-    the point itself found when asked (the choice compares normals: only the chosen's)."""
+    surface point nearest the fingertip's centre (its normal at once, the whole point when
+    asked: the choice compares normals, only the chosen's points are needed) and the joints."""
 
-    surface: Surface
-    tip: Array  # object frame
+    projection: Projection  # object frame
     q: Array  # the finger's joints at the touch
-    normal: Array  # ``surface.project_normal(tip)``: ``point.normal``, bit for bit
 
-    @cached_property
+    @property
     def point(self) -> SurfacePoint:
-        """The surface point nearest the fingertip's centre (object frame)."""
-        return self.surface.project(self.tip)
+        return self.projection.point
+
+    @property
+    def normal(self) -> Array:
+        return self.projection.normal
 
 
 Combination = tuple[Touch, ...]  # one touch per finger, in the problem's finger order
@@ -146,7 +146,7 @@ def closing_touches(
                     d_link = clearance.distal(T_world_palm, surface, finger, T_palm_tip)
                     if d_link < d_tip - DISTAL_TOLERANCE:
                         continue  # the distal link touches first: no fingertip touch here
-                touches.append(Touch(surface, tips[k], Q[k], surface.project_normal(tips[k])))
+                touches.append(Touch(surface.projection(tips[k]), Q[k]))
                 break
     return touches
 
