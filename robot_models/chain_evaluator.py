@@ -60,29 +60,28 @@ class ChainEvaluator:
                 f"expected {self.chain.dof} joint positions, got shape {q_chain.shape}"
             )
         self._q[self._qi] = q_chain
-        J = pin.computeFrameJacobian(
-            self.model,
-            self.data,
-            self._q,
-            self.chain.tip_frame_id,
-            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-        )
+        J = self._frame_jacobian()  # its kinematics pass places the joints
         pin.updateFramePlacement(self.model, self.data, self.chain.tip_frame_id)
         p = np.asarray(self.data.oMf[self.chain.tip_frame_id].translation)
         tip = self._R_root_world @ (p - self._T_world_root[:3, 3])
-        return tip, self._R_root_world @ np.asarray(J)[:3, self._vi]
+        return tip, self._R_root_world @ J[:3, self._vi]
+
+    def _frame_jacobian(self) -> Array:
+        """The tip frame's Jacobian (6, nv) at the model's configuration, world axes."""
+        return np.asarray(
+            pin.computeFrameJacobian(
+                self.model,
+                self.data,
+                self._q,
+                self.chain.tip_frame_id,
+                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+            )
+        )
 
     def jacobian(self, q_chain: Array) -> Array:
         """(6, dof) Jacobian [linear; angular] of the tip frame's origin, in root axes."""
         self._set(q_chain)
-        J = pin.computeFrameJacobian(
-            self.model,
-            self.data,
-            self._q,
-            self.chain.tip_frame_id,
-            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-        )
-        J = np.asarray(J)[:, self._vi]
+        J = self._frame_jacobian()[:, self._vi]
         out = np.empty_like(J)
         out[:3] = self._R_root_world @ J[:3]
         out[3:] = self._R_root_world @ J[3:]

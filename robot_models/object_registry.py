@@ -162,8 +162,19 @@ def _stamp(name: str, path: Path) -> tuple[int, int]:
     try:
         st = path.stat()
     except OSError as exc:
-        raise MeshError(f"the mesh of object {name!r} cannot be read: {exc.strerror}") from exc
+        raise _unreadable(name, exc) from exc
     return st.st_size, st.st_mtime_ns
+
+
+def _read(name: str, path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        raise _unreadable(name, exc) from exc
+
+
+def _unreadable(name: str, exc: OSError) -> MeshError:
+    return MeshError(f"the mesh of object {name!r} cannot be read: {exc.strerror}")
 
 
 def object_digest(name: str) -> str:
@@ -177,10 +188,7 @@ def object_digest(name: str) -> str:
         found = _digests.get(key)
     if found is not None:
         return found
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise MeshError(f"the mesh of object {name!r} cannot be read: {exc.strerror}") from exc
+    data = _read(name, path)
     digest = hashlib.sha256(spec.to_json().encode() + b"\0" + data).hexdigest()
     with _lock:
         while len(_digests) >= 4 * MAX_CACHED:
@@ -202,10 +210,7 @@ def load_object(
         found = _loaded.get(key)
     if found is not None:
         return found
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise MeshError(f"the mesh of object {name!r} cannot be read: {exc.strerror}") from exc
+    data = _read(name, path)
     mesh = load_mesh(data, spec.scale * float(scale), limits, name=name, hull=hull)
     obj = StoredObject(spec, source, mesh)
     with _lock:
