@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 
 from robot_models import registry as hand_registry
 from robot_models.errors import UnknownModelError
+from robot_models.memo import remember
 from robot_models.mesh_loading import LoadedMesh, MeshError, MeshLimits, load_mesh
 from robot_models.surfaces.mesh import MeshSurface
 
@@ -191,10 +192,7 @@ def object_digest(name: str) -> str:
     data = _read(name, path)
     digest = hashlib.sha256(spec.to_json().encode() + b"\0" + data).hexdigest()
     with _lock:
-        while len(_digests) >= 4 * MAX_CACHED:
-            del _digests[next(iter(_digests))]
-        _digests[key] = digest
-    return digest
+        return remember(_digests, key, digest, 4 * MAX_CACHED)
 
 
 def load_object(
@@ -214,7 +212,4 @@ def load_object(
     mesh = load_mesh(data, spec.scale * float(scale), limits, name=name, hull=hull)
     obj = StoredObject(spec, source, mesh)
     with _lock:
-        while len(_loaded) >= MAX_CACHED:
-            del _loaded[next(iter(_loaded))]
-        _loaded[key] = obj
-    return obj
+        return remember(_loaded, key, obj, MAX_CACHED)
