@@ -168,3 +168,32 @@ def test_the_second_round_goes_on_until_a_plan_holds_through_the_push(
     assert held[-1] and not any(held[:-1])  # it stopped at the first that holds
     assert plan.status == "met" and plan.evaluation.pushes_held
     assert plan.evaluation.metrics.force_closure
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_lazy_push_order_is_the_stable_sort_and_sizes_only_what_it_needs(seed) -> None:
+    """``by_push_held`` yields what a stable sort by the push held (most first) gives, cut to
+    its first ``most``: on random values with ties, -1 (no grip) and whole pushes held. It
+    sizes a state only when the order needs it: never one after the first ``most`` states
+    that hold the whole push, and every one when fewer do."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 30))
+    values = rng.choice([-1.0, 0.25, 0.5, 0.999 * rng.uniform(), starts.HELD_MOST], size=n)
+    most = int(rng.integers(0, 14))
+    asked: list[int] = []
+
+    def held(i: int) -> float:
+        asked.append(i)
+        return float(values[i])
+
+    got = list(starts.by_push_held(list(range(n)), held, most))
+    expected = sorted(range(n), key=lambda i: -values[i])[:most]
+    assert got == expected
+    assert asked == list(range(len(asked)))  # in the states' order, each once
+    whole = np.flatnonzero(values >= starts.HELD_MOST)
+    if most == 0:
+        assert asked == []
+    elif len(whole) >= most:  # the first `most` whole pushes settle the order
+        assert len(asked) == whole[most - 1] + 1
+    else:
+        assert len(asked) == n

@@ -15,7 +15,10 @@ task error says nothing of gravity, so these starts are ranked by how much of th
 own grip holds (``grip.grip_forces``'s push fraction at the start), then by task error; the
 agent plans from the best ``PUSH_STARTS_KEPT`` and, while none of its plans yet meets the
 task with a grip that holds through the push, from the next ones, up to ``PUSH_STARTS_MAX``
-(a count, not a time: the same request gives the same plan on any machine). Where no start
+(a count, not a time: the same request gives the same plan on any machine). The push a
+start holds is sized only when the order needs it (``by_push_held``): a search that stops
+at its first second-round start sizes the grips up to the first start that holds all of
+the push, not all of them (allegro_sphere: 4 of 46). Where no start
 has a grip at all (the heavy sphere of tests/test_starts.py), the ranking says nothing and
 the holding start may come late: allegro-3f-sphere-2's is the 12th.
 
@@ -28,7 +31,7 @@ had a start whose plan did (docs/benchmarks.md).
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -44,6 +47,7 @@ from solvers.society.state import GraspState
 STARTS_KEPT = 3  # the first round's starts (lowest task error first)
 PUSH_STARTS_KEPT = 3  # the second round's (most of the push held first) ...
 PUSH_STARTS_MAX = 12  # ... and, while no plan holds through the push, up to this many
+HELD_MOST = 1.0  # push_fraction's most: the whole push held
 ROLLS = (np.pi / 2, -np.pi / 2)  # [rad] the second round's rolls of the automatic hand pose
 
 
@@ -83,24 +87,46 @@ def push_starts(
     clearance: HandClearance | None,
     task: ObjectTask,
     rest: Sequence[Start],
-) -> list[GraspState]:
+) -> Iterator[GraspState]:
     """The second round's starts: ``rest`` (the first round's untried starts) and the
-    rolled poses' closing starts, most of the push held first, then by task error; the
-    best ``PUSH_STARTS_KEPT``."""
+    rolled poses' closing starts, most of the push held first, then by task error; at most
+    ``PUSH_STARTS_MAX``. Lazily: the push each start holds is found when the order needs
+    it (``by_push_held``), so a search that stops early sizes few grips."""
     sites = model.hand_sites
     if sites is None:
-        return []
+        return iter(())
     found = list(rest)
     if problem.hand_pose is None and not problem.initial_uv and not problem.initial_points:
         for roll in ROLLS:
             found += _screened(model, closing_starts(problem, sites, clearance, roll))
     found.sort(key=lambda s: s[0])
-    held = []
-    for _, state in found:  # screened while the plan's deadline allows (the rest rank last)
+
+    def held(state: GraspState) -> float:  # screened while the deadline allows (late: last)
         late = model.deadline is not None and time.perf_counter() > model.deadline
-        held.append(-1.0 if late else push_fraction(problem, model, task, state))
-    order = sorted(range(len(found)), key=lambda i: -held[i])  # stable: ties by task error
-    return [found[i][1] for i in order[:PUSH_STARTS_MAX]]
+        return -1.0 if late else push_fraction(problem, model, task, state)
+
+    return by_push_held([state for _, state in found], held, PUSH_STARTS_MAX)
+
+
+def by_push_held(
+    states: Sequence[GraspState], held: Callable[[GraspState], float], most: int
+) -> Iterator[GraspState]:
+    """The first ``most`` of ``states`` sorted by ``held`` (at most ``HELD_MOST``) from the
+    most down, stably (ties keep their order), with ``held`` called only as the order needs
+    it: in the states' order, until the best not yet yielded is known. A state that holds
+    ``HELD_MOST`` precedes every later one, so where the early states hold the whole push
+    the later ones are never sized; where none does, every state is."""
+    values: list[float] = []
+    waiting: list[int] = []  # evaluated, not yet yielded
+    for _ in range(min(most, len(states))):
+        while True:
+            best = max(waiting, key=lambda i: (values[i], -i), default=None)
+            if best is not None and (values[best] >= HELD_MOST or len(values) == len(states)):
+                break
+            waiting.append(len(values))
+            values.append(held(states[len(values)]))
+        waiting.remove(best)
+        yield states[best]
 
 
 def push_fraction(
@@ -124,4 +150,4 @@ def push_fraction(
         model.counter.add(info)
     if not sized.forces.info.status.usable:
         return -1.0
-    return 1.0 if sized.pushes_held else float(sized.push_fraction) * 0.999
+    return HELD_MOST if sized.pushes_held else float(sized.push_fraction) * 0.999
