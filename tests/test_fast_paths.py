@@ -15,7 +15,8 @@ from robot_models.surfaces.sphere import Sphere
 from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolverOptions
 from solvers.programs.template import SparseTemplate
-from solvers.subproblems.differential_ik import DifferentialIK, box_qp
+from solvers.subproblems.box_qp import box_qp
+from solvers.subproblems.differential_ik import DifferentialIK
 from tests.helpers import touches_first_where_distances_say
 
 

@@ -26,6 +26,7 @@ from robot_models.arrays import Array
 from solvers.programs.cvx import solve_cvxpy
 from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.subproblems.box_qp import box_qp, solve_positive_definite
 from solvers.subproblems.subproblem import Subproblem
 
 if TYPE_CHECKING:
@@ -34,45 +35,14 @@ else:  # imported on first use (solvers/programs/lazy.py)
     from solvers.programs.lazy import cvxpy as cp
 
 
+CLOSED_FORM = SolveInfo(SolveStatus.OPTIMAL, "closed-form")
+ACTIVE_SET = SolveInfo(SolveStatus.OPTIMAL, "active-set")
+
+
 def _norm(x: Array) -> float:
     """||x|| of a vector, as ``np.linalg.norm`` computes it (sqrt of x.x), without its
     dispatch: the IK loop takes two per iteration."""
     return math.sqrt(float(x.dot(x)))
-
-
-def box_qp(
-    H: Array, c: Array, lo: Array, hi: Array, tol: float = 1e-12, x0: Array | None = None
-) -> tuple[Array, Array] | None:
-    """The exact minimizer of 1/2 x'Hx - c'x over lo <= x <= hi (H positive definite) by
-    primal active sets, with its bound multipliers (x, y) (y > 0 at an upper bound, < 0 at a
-    lower one, OSQP's convention); None when the KKT conditions are not met within a few
-    passes (the caller then solves the QP). ``x0``: the unconstrained minimizer H^-1 c when
-    the caller has it (the first pass's own solve, with no bound active)."""
-    n = len(c)
-    at_lo, at_hi = np.zeros(n, bool), np.zeros(n, bool)
-    for k in range(2 * n + 2):
-        free = ~(at_lo | at_hi)
-        if k == 0 and x0 is not None:
-            x = np.array(x0, dtype=float)
-        else:
-            x = np.where(at_lo, lo, np.where(at_hi, hi, 0.0))
-            f = np.flatnonzero(free)
-            if len(f):
-                b = np.flatnonzero(~free)
-                rhs = c[f] - H[f[:, None], b] @ x[b]
-                x[f] = np.linalg.solve(H[f[:, None], f], rhs)
-        below, above = free & (x < lo - tol), free & (x > hi + tol)
-        if below.any() or above.any():
-            at_lo |= below
-            at_hi |= above
-            continue
-        y = c - H @ x  # -grad: must be <= 0 at a lower bound, >= 0 at an upper one
-        bad = (at_lo & (y > tol)) | (at_hi & (y < -tol))
-        if not bad.any():
-            return np.clip(x, lo, hi), np.where(free, 0.0, y)
-        worst = int(np.argmax(np.where(bad, np.abs(y), -1.0)))
-        at_lo[worst] = at_hi[worst] = False
-    return None
 
 
 @dataclass(frozen=True, slots=True)
@@ -183,25 +153,50 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
         return IKProgram(qp, P)
 
     def solve_direct(self, data: IKStepData) -> IKStepResult:
-        J, e, q, pref = data.J, data.e, data.q, data.pref
-        W = data.weight
-        H = J.T @ J + (data.damping + W) * self._eye
+        x, y, info = self._solved(
+            data.J,
+            data.e,
+            data.q,
+            data.lower,
+            data.upper,
+            data.max_step,
+            data.damping,
+            data.pref,
+            data.weight,
+            data.closed_form,
+        )
+        return IKStepResult(x, y, info, data)
+
+    def _solved(
+        self,
+        J: Array,
+        e: Array,
+        q: Array,
+        lower: Array,
+        upper: Array,
+        max_step: float,
+        damping: float,
+        pref: Array | None,
+        W: float,
+        closed_form: bool,
+    ) -> tuple[Array, Array, SolveInfo]:
+        """The direct step (dq, bound duals, info): the closed form, else the active sets,
+        else the QP solver. ``run`` calls it without the step's data objects."""
+        H = J.T @ J + (damping + W) * self._eye
         c = J.T @ e + (W * pref if pref is not None else 0.0)
-        lo = np.maximum(data.lower - q, -data.max_step)
-        hi = np.minimum(data.upper - q, data.max_step)
-        if data.closed_form:
-            dq = np.linalg.solve(H, c)
-            if (dq >= lo).all() and (dq <= hi).all():
-                return IKStepResult(
-                    np.asarray(dq, dtype=np.float64),
-                    np.zeros(self.dof),
-                    SolveInfo(SolveStatus.OPTIMAL, "closed-form"),
-                    data,
-                )
-            exact = box_qp(H, c, lo, hi, x0=np.asarray(dq, dtype=np.float64))
+        lo = np.maximum(lower - q, -max_step)
+        hi = np.minimum(upper - q, max_step)
+        if closed_form:
+            dq = (
+                solve_positive_definite(H, c)
+                if damping > 0
+                else np.asarray(np.linalg.solve(H, c), dtype=np.float64)
+            )
+            if ((dq >= lo) & (dq <= hi)).all():
+                return dq, np.zeros(self.dof), CLOSED_FORM
+            exact = box_qp(H, c, lo, hi, x0=dq)
             if exact is not None:
-                x, y = exact
-                return IKStepResult(x, y, SolveInfo(SolveStatus.OPTIMAL, "active-set"), data)
+                return exact[0], exact[1], ACTIVE_SET
         prog = self.program
         qp = prog.program
         qp.set_p(prog.P, 2 * H)
@@ -209,7 +204,7 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
         qp.l[:] = lo
         qp.u[:] = hi
         sol = qp.solve(self.options)
-        return IKStepResult(sol.x, sol.y, sol.info, data)
+        return sol.x, sol.y, sol.info
 
     # --- cvxpy path ---------------------------------------------------------------------
     def formulate(self) -> IKForm:
@@ -272,18 +267,22 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
         info = SolveInfo(SolveStatus.OPTIMAL, self.options.solver)
         e, J = evaluate(q)
         it = 0
+        direct = self.direct
         for it in range(1, max_iterations + 1):
             pref = preference(q, J) if preference is not None and it <= pref_iterations else None
             if pref is not None and _norm(pref) < 1e-9:
                 pref = None
             if _norm(e) <= tol and pref is None:
                 break
-            sol = self.step(J, e, q, lower, upper, max_step, damping, pref, pref_weight)
-            info = sol.info
+            if direct:  # the step without its data objects (the planner's hot path)
+                W = pref_weight if pref is not None else 0.0
+                dq, _, info = self._solved(J, e, q, lower, upper, max_step, damping, pref, W, True)
+            else:
+                sol = self.step(J, e, q, lower, upper, max_step, damping, pref, pref_weight)
+                dq, info = sol.x, sol.info
             if not info.status.usable:
                 break
-            dq = sol.x
-            q = np.clip(q + dq, lower, upper)
+            q = np.minimum(np.maximum(q + dq, lower), upper)  # np.clip's values, cheaper
             e, J = evaluate(q)
             if pref is None and _norm(dq) < 1e-12:
                 break  # stalled: a joint limit or a singularity holds the tip off target
