@@ -15,7 +15,7 @@ from robot_models.surfaces.sphere import Sphere
 from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolverOptions
 from solvers.programs.template import SparseTemplate
-from solvers.subproblems.box_qp import box_qp
+from solvers.subproblems.box_qp import box_qp, solve_positive_definite
 from solvers.subproblems.differential_ik import DifferentialIK
 from tests.helpers import touches_first_where_distances_say
 
@@ -55,6 +55,52 @@ def test_box_qp_is_the_qp_optimum(seed: int) -> None:
     with_x0 = box_qp(H, c, lo, hi, x0=np.linalg.solve(H, c))
     assert with_x0 is not None
     assert np.array_equal(with_x0[0], x) and np.array_equal(with_x0[1], y)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_positive_definite_solve_is_numpys_bit_for_bit(seed: int) -> None:
+    """``solve_positive_definite`` gives np.linalg.solve's bits on positive definite systems
+    of IK sizes (1 to 7, condition numbers up to about 1e8, as the IK's damping allows),
+    and np.linalg.solve's own error on a singular one."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 8))
+    A = rng.normal(size=(3, n)) * 10.0 ** rng.uniform(-3, 1)
+    H = A.T @ A + 10.0 ** rng.uniform(-8, 0) * np.eye(n)
+    c = rng.normal(size=n)
+    assert np.array_equal(solve_positive_definite(H, c), np.linalg.solve(H, c))
+    with np.errstate(invalid="ignore"), pytest.raises(np.linalg.LinAlgError):
+        solve_positive_definite(np.zeros((n, n)), c)
+
+
+def test_an_ik_run_is_the_same_through_the_hot_path_as_through_its_steps() -> None:
+    """``run`` takes the direct step without its data objects: the same joints, error and
+    iterations as the same iteration through ``step`` (the cvxpy-free reference loop)."""
+    hand = load_hand("utah_mit")
+    f = hand.finger("index")
+    ik = DifferentialIK(f.dof, 3)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q0 = f.lower + rng.uniform(0.2, 0.8, f.dof) * (f.upper - f.lower)
+        target = f.fingertip(q0 + rng.normal(0, 0.3, f.dof))
+
+        def evaluate(q: np.ndarray, x: np.ndarray = target) -> tuple[np.ndarray, np.ndarray]:
+            tip, J = f.tip_and_jacobian(q)
+            return x - tip, J
+
+        q, e, it, _ = ik.run(q0, f.lower, f.upper, evaluate, 1e-7, 50, 0.2, 1e-8)
+        # the reference: each iteration through the public step
+        qr = np.clip(q0, f.lower, f.upper)
+        er, J = evaluate(qr)
+        steps, stalled = 0, False
+        while np.linalg.norm(er) > 1e-7 and steps < 50 and not stalled:
+            steps += 1
+            dq = ik.step(J, er, qr, f.lower, f.upper, 0.2, 1e-8).x
+            qr = np.clip(qr + dq, f.lower, f.upper)
+            er, J = evaluate(qr)
+            stalled = bool(np.linalg.norm(dq) < 1e-12)
+        assert np.array_equal(q, qr) and np.array_equal(e, er)
+        # run counts the iteration that finds the error within tolerance
+        assert it == (steps if stalled or steps == 50 else steps + 1)
 
 
 def test_ik_steps_with_active_limits_match_the_qp() -> None:
