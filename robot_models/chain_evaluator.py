@@ -30,6 +30,14 @@ class ChainEvaluator:
         # The root frame is fixed to the URDF root, so its world placement is constant.
         self._T_world_root = np.asarray(self.data.oMf[chain.root_frame_id].homogeneous).copy()
         self._R_root_world = self._T_world_root[:3, :3].T.copy()
+        self._p_world_root = self._T_world_root[:3, 3].copy()
+        # the chain's velocity columns: a slice where contiguous (every chain here), a view
+        # instead of the index array's copy
+        vi = self._vi
+        contiguous = len(vi) > 0 and np.array_equal(vi, np.arange(vi[0], vi[0] + len(vi)))
+        self._v_columns: slice | np.ndarray = (
+            slice(int(vi[0]), int(vi[0]) + len(vi)) if contiguous else vi
+        )
 
     def _set(self, q_chain: Array) -> None:
         q_chain = np.asarray(q_chain, dtype=float)
@@ -61,10 +69,9 @@ class ChainEvaluator:
             )
         self._q[self._qi] = q_chain
         J = self._frame_jacobian()  # its kinematics pass places the joints
-        pin.updateFramePlacement(self.model, self.data, self.chain.tip_frame_id)
-        p = np.asarray(self.data.oMf[self.chain.tip_frame_id].translation)
-        tip = self._R_root_world @ (p - self._T_world_root[:3, 3])
-        return tip, self._R_root_world @ J[:3, self._vi]
+        p = pin.updateFramePlacement(self.model, self.data, self.chain.tip_frame_id).translation
+        tip = self._R_root_world @ (p - self._p_world_root)
+        return tip, self._R_root_world @ J[:3, self._v_columns]
 
     def _frame_jacobian(self) -> Array:
         """The tip frame's Jacobian (6, nv) at the model's configuration, world axes."""

@@ -126,18 +126,22 @@ def test_ik_steps_with_active_limits_match_the_qp() -> None:
     assert used > 10
 
 
-def test_batched_and_combined_kinematics_match_pinocchio() -> None:
-    hand = load_hand("utah_mit")
+@pytest.mark.parametrize("hand_name", ["utah_mit", "allegro"])
+def test_batched_and_combined_kinematics_match_pinocchio(hand_name: str) -> None:
+    """The batched numpy tips and the one-pass tip and Jacobian against the evaluator's
+    separate Pinocchio passes (the pose's placement, the Jacobian's own call)."""
+    hand = load_hand(hand_name)
     rng = np.random.default_rng(0)
     for name in hand.finger_names:
         f = hand.finger(name)
         Q = rng.uniform(f.lower, f.upper, size=(20, f.dof))
         tips = f.batch_tips(Q)
         for q, tip in zip(Q, tips, strict=True):
-            np.testing.assert_allclose(tip, f.fingertip(q), atol=1e-12)
-            one, J = f.tip_and_jacobian(q)  # one Pinocchio pass for both
-            np.testing.assert_allclose(one, f.fingertip(q), atol=1e-14)
-            np.testing.assert_allclose(J, f.jacobian(q), atol=1e-14)
+            pose_tip, J_own = f._eval.pose(q)[:3, 3], f._eval.jacobian(q)[:3]
+            np.testing.assert_allclose(tip, pose_tip, atol=1e-12)
+            one, J = f._eval.tip_and_jacobian(q)  # one Pinocchio pass for both
+            np.testing.assert_allclose(one, pose_tip, atol=1e-14)
+            np.testing.assert_allclose(J, J_own, atol=1e-14)
 
 
 @pytest.mark.parametrize(

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robot_models.arrays import Array
+from robot_models.memo import remember
 from solvers.programs.cvx import solve_cvxpy
 from solvers.programs.qp import QuadraticProgram
 from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
@@ -106,6 +107,7 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
         self.dof, self.task_dim = dof, task_dim
         self._eye = np.eye(dof)
         self._eye.setflags(write=False)
+        self._damped: dict[float, Array] = {}
         super().__init__(options or SolverOptions(solver="osqp"))
 
     def validate(
@@ -182,8 +184,12 @@ class DifferentialIK(Subproblem[IKStepData, IKStepResult, IKProgram, IKForm]):
     ) -> tuple[Array, Array, SolveInfo]:
         """The direct step (dq, bound duals, info): the closed form, else the active sets,
         else the QP solver. ``run`` calls it without the step's data objects."""
-        H = J.T @ J + (damping + W) * self._eye
-        c = J.T @ e + (W * pref if pref is not None else 0.0)
+        lam = damping + W
+        D = self._damped.get(lam)  # lam I, made once per value (a few per solver)
+        if D is None:
+            D = remember(self._damped, lam, lam * self._eye, 8)
+        H = J.T @ J + D
+        c = J.T @ e if pref is None else J.T @ e + W * pref
         lo = np.maximum(lower - q, -max_step)
         hi = np.minimum(upper - q, max_step)
         if closed_form:
