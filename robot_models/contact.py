@@ -58,7 +58,11 @@ class PointContact:
     def force_frame(self) -> Array:
         """(3, 3) columns -n, t1, t2: force = force_frame @ (f_n, f_1, f_2)."""
         sp = self.point
-        return np.column_stack([-sp.normal, sp.t1, sp.t2])
+        R = np.empty((3, 3))  # np.column_stack's array, without its conversions
+        R[:, 0] = -sp.normal
+        R[:, 1] = sp.t1
+        R[:, 2] = sp.t2
+        return R
 
     def _wrench_matrix(self, R: Array) -> Array:
         return np.vstack([R, skew(self.point.position) @ R / self.torque_scale])

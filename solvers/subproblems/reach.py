@@ -45,7 +45,7 @@ class FingerReach:
         if self.M.shape[0] != 3:
             raise SubproblemError("FingerReach: M must have 3 rows")
         for a in (self.J, self.q, self.lower, self.upper, self.M):
-            if not np.all(np.isfinite(a)):
+            if not np.isfinite(a).all():
                 raise SubproblemError("FingerReach data must be finite")
 
     @property
