@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 import json
 import re
+import sys
 import threading
 import time
 from pathlib import Path
@@ -462,3 +463,28 @@ def test_the_limits_fit_the_wire() -> None:
 
     h = HandLimits()
     assert h.fingers <= MAX_CONTACTS and h.movable_joints <= MAX_JOINTS
+
+
+def test_json_a_parser_would_take_half_or_not_at_all_is_a_problem_that_says_where(
+    server,
+) -> None:
+    """Over HTTP (service/json_bodies.py): a plan request with a key given twice (the
+    parser would plan one of the two masses), nested 5000 deep, or with a 5000-digit
+    integer is a 422 problem naming the line and column of the fault; before, the first
+    was planned and the others were a bare 400."""
+    from service.problems import json_position
+
+    doc = (EX / "fig7_four_fingers.json").read_text()
+    twice = doc.replace('"type":', '"mass": 9.0, "mass": 0.1, "type":', 1)
+    deep = '{"hand": "utah_mit", "fingers": ' + "[" * 5000 + "]" * 5000 + "}"
+    long = '{"hand": "utah_mit", "fingers": [' + "7" * 5000 + "]}"
+    headers = {"content-type": "application/json"}
+    for body, at, words in [
+        (twice, twice.index('{"mass"'), "the key 'mass' is given twice in one object"),
+        (deep, deep.index("[") + 4999, "nested too deep (5001 levels)"),
+        (long, long.index("7"), f"an integer of more than {sys.get_int_max_str_digits()} digits"),
+    ]:
+        r = httpx.post(server.url + "/v1/plans", content=body, headers=headers, timeout=60)
+        p = refused(r)
+        line, column = json_position(body, at)
+        assert p["detail"] == f"body: invalid JSON at line {line}, column {column}: {words}", p

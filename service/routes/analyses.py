@@ -6,10 +6,16 @@ from fastapi import APIRouter
 
 from schemas.analysis import Analysis, AnalysisRequest
 from service.deps import check_solver, run_locked
+from service.json_bodies import StrictJSONRoute
 from service.planning import run_analysis
 from service.problems import PROBLEM_RESPONSES
 
-router = APIRouter(prefix="/v1/analyses", tags=["analyses"], responses=PROBLEM_RESPONSES)
+router = APIRouter(
+    route_class=StrictJSONRoute,
+    prefix="/v1/analyses",
+    tags=["analyses"],
+    responses=PROBLEM_RESPONSES,
+)
 
 
 @router.post("", operation_id="create_analysis", response_model=Analysis)

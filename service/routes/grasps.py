@@ -12,10 +12,13 @@ from robot_models.registry import load_arm
 from schemas.grasp import Grasp, JointTrajectory
 from schemas.plan import Plan, PlanRequest
 from service.deps import ModelPoolDep, StoreDep, check_plan_models
+from service.json_bodies import StrictJSONRoute
 from service.problems import PROBLEM_RESPONSES, ProblemError
 from service.store import Store
 
-router = APIRouter(prefix="/v1/plans", tags=["plans"], responses=PROBLEM_RESPONSES)
+router = APIRouter(
+    route_class=StrictJSONRoute, prefix="/v1/plans", tags=["plans"], responses=PROBLEM_RESPONSES
+)
 
 
 def _stored(store: Store, plan_id: str) -> tuple[PlanRequest, str]:

@@ -19,11 +19,14 @@ from schemas.common import Name
 from schemas.service import ArmInfo, FingerInfo, HandInfo
 from service import hand_archives, uploads
 from service.deps import SettingsDep, WriteAccess, run_locked
+from service.json_bodies import StrictJSONRoute
 from service.limits import upload_limits
 from service.problems import PROBLEM_RESPONSES, ProblemError
 from service.settings import uploads_folder
 
-router = APIRouter(prefix="/v1/models", tags=["models"], responses=PROBLEM_RESPONSES)
+router = APIRouter(
+    route_class=StrictJSONRoute, prefix="/v1/models", tags=["models"], responses=PROBLEM_RESPONSES
+)
 HandName = Annotated[Name, Path(description="a hand's name")]
 
 

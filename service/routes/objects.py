@@ -16,10 +16,13 @@ from schemas.common import Name
 from schemas.object_models import ObjectInfo, ObjectUpload
 from service import object_uploads
 from service.deps import SettingsDep, WriteAccess, run_locked
+from service.json_bodies import StrictJSONRoute
 from service.problems import PROBLEM_RESPONSES, ProblemError
 from service.settings import uploads_folder
 
-router = APIRouter(prefix="/v1/models", tags=["models"], responses=PROBLEM_RESPONSES)
+router = APIRouter(
+    route_class=StrictJSONRoute, prefix="/v1/models", tags=["models"], responses=PROBLEM_RESPONSES
+)
 ObjectName = Annotated[Name, Path(description="a stored object's name")]
 LIMITS = object_uploads.ObjectLimits()
 

@@ -24,6 +24,7 @@ from service.deps import (
     check_plan_request,
 )
 from service.errors import FAILURE_STATUS, FailureKind
+from service.json_bodies import StrictJSONRoute
 from service.mappers.commands import hand_commands_of, stored_hand_commands
 from service.problems import MEDIA, PROBLEM_RESPONSES, ProblemError
 from service.store import JobRow, Store
@@ -41,7 +42,10 @@ PLAN_FAILED: dict[int | str, dict[str, object]] = {
     504: {"model": Problem, "content": {MEDIA: {}}, "description": "past its deadline"},
 }
 router = APIRouter(
-    prefix="/v1/plans", tags=["plans"], responses={**PROBLEM_RESPONSES, **UNAVAILABLE}
+    route_class=StrictJSONRoute,
+    prefix="/v1/plans",
+    tags=["plans"],
+    responses={**PROBLEM_RESPONSES, **UNAVAILABLE},
 )
 
 

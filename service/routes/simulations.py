@@ -15,13 +15,19 @@ from schemas.plan import Plan, PlanRequest
 from schemas.service import Job, Problem
 from schemas.simulation import Simulation, SimulationOptions, SimulationRequest
 from service.deps import ModelPoolDep, StoreDep, WriteAccess, check_plan_models
+from service.json_bodies import StrictJSONRoute
 from service.mappers.commands import hand_commands_of
 from service.model_pool import ModelProcessError
 from service.problems import MEDIA, PROBLEM_RESPONSES, ProblemError
 from service.simulation import plan_hand_commands, run_simulation, simulation_id
 from service.store import SimulationRow, Store
 
-router = APIRouter(prefix="/v1/plans", tags=["simulations"], responses=PROBLEM_RESPONSES)
+router = APIRouter(
+    route_class=StrictJSONRoute,
+    prefix="/v1/plans",
+    tags=["simulations"],
+    responses=PROBLEM_RESPONSES,
+)
 _TASKS: dict[str, asyncio.Task[None]] = {}  # running in this process, by simulation id
 FAILED: dict[int | str, dict[str, object]] = {
     503: {"model": Problem, "content": {MEDIA: {}}, "description": "the simulation failed"}

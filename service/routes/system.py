@@ -8,11 +8,12 @@ from fastapi import APIRouter
 
 from schemas.service import Health, Problem, SolverInfo
 from service.deps import QP_SOLVERS, SOCP_SOLVERS, RunnerDep, StoreDep
+from service.json_bodies import StrictJSONRoute
 from service.problems import MEDIA
 from service.store import StoreUnavailableError
 from solvers.programs.cvx import installed
 
-router = APIRouter(tags=["system"])
+router = APIRouter(route_class=StrictJSONRoute, tags=["system"])
 
 
 @router.get("/v1/solvers", operation_id="list_solvers", response_model=list[SolverInfo])

@@ -13,6 +13,7 @@ from fastapi.staticfiles import StaticFiles
 from schemas.plan import Plan, PlanRequest
 from schemas.service import Problem
 from service.deps import ModelPoolDep, StoreDep, check_plan_models
+from service.json_bodies import StrictJSONRoute
 from service.problems import MEDIA, PROBLEM_RESPONSES, ProblemError
 from service.routes.plans import UNAVAILABLE
 from service.store import JobRow, Store
@@ -20,7 +21,10 @@ from service.store import JobRow, Store
 STATIC = Path(__file__).resolve().parent.parent / "static"
 GLB = "model/gltf-binary"
 router = APIRouter(
-    prefix="/v1/plans", tags=["plans"], responses={**PROBLEM_RESPONSES, **UNAVAILABLE}
+    route_class=StrictJSONRoute,
+    prefix="/v1/plans",
+    tags=["plans"],
+    responses={**PROBLEM_RESPONSES, **UNAVAILABLE},
 )
 NOT_READY: dict[int | str, dict[str, object]] = {
     409: {"model": Problem, "content": {MEDIA: {}}, "description": "the plan is not done"}
