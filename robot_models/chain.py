@@ -122,6 +122,19 @@ class KinematicChain:
         self._rodrigues_terms = [_cross_matrix(j.axis) if j.revolute else None for j in self.joints]
 
     @property
+    def reach(self) -> float:
+        """An upper bound [m] of the tip frame's distance from the root frame's origin at any
+        joint values: the lengths of the placements between them added (a rotation keeps a
+        length; a prismatic joint adds its largest travel)."""
+        lengths = [float(np.linalg.norm(self._T_rootframe_rootjoint[:3, 3]))]
+        for j in self.joints:
+            lengths.append(float(np.linalg.norm(j.placement[:3, 3])))
+            if not j.revolute:
+                lengths.append(max(abs(j.lower), abs(j.upper)))
+        lengths.append(float(np.linalg.norm(self._F_tip[:3, 3])))
+        return sum(lengths)
+
+    @property
     def dof(self) -> int:
         return len(self.joints)
 

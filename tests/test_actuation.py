@@ -226,6 +226,31 @@ def test_a_hand_without_collision_geometry_is_an_error_result(utah: Hand) -> Non
     assert math.isnan(r.settle_displacement)
 
 
+def test_a_contact_beyond_its_fingers_reach_is_an_error_result_at_once(utah: Hand) -> None:
+    """A packet whose contact lies farther from the palm than its finger can reach (the
+    plan of a hand pose 10 km off its object: before, its guarded close ran the whole
+    wall-time limit, 30 s) is an error result naming the finger, made without stepping;
+    the same packet at the fingertip is executed."""
+    f = utah.finger("index")
+    q = f.nominal
+    tip = f.fingertip(q)
+    n = np.array([1.0, 0, 0])
+    T = np.eye(4)
+    T[:3, 3] = tip - 0.0095 * n - 0.03 * n
+    near = finger_command(utah, "index", q, np.eye(4), tip - 0.0095 * n, -n, n)
+    far_pose = np.eye(4)
+    far_pose[0, 3] = -1e4  # the palm 10 km off: the contact 10 km out in the palm frame
+    far = finger_command(utah, "index", q, far_pose, tip - 0.0095 * n, -n, n)
+    assert np.linalg.norm(far.contact) > 1e4 - 1
+    r = simulate(utah, Sphere(0.02, pose=T), far_pose, [far], 0.5)
+    assert r.status == "error" and r.simulated_time == 0.0
+    assert "the index contact is 1e+04 m from the palm, beyond its finger's reach" in r.message
+    reach = f.chain.reach + f.tip_radius
+    assert f"({reach:.3g} m)" in r.message
+    ok = simulate(utah, Sphere(0.02, pose=T), np.eye(4), [near], 0.5)
+    assert ok.status != "error" and ok.simulated_time > 0
+
+
 def test_the_fingers_torques_are_j_transpose_k_times_the_error(utah: Hand) -> None:
     """The stiffness actuators of a finger of the hand's URDF (compiled by MuJoCo) apply
     tau = J' K (x_t - x), J the fingertip Jacobian of the Pinocchio model (a second,

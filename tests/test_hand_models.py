@@ -251,3 +251,19 @@ def test_mesh_references_stay_inside_the_upload(name: str, ok: bool) -> None:
     else:
         with pytest.raises(UnsafeURDFError):
             check_mesh_references(root)
+
+
+def test_a_chains_reach_bounds_every_configurations_tip() -> None:
+    """``KinematicChain.reach`` (the placements' lengths added) is at least the tip's
+    distance from the root at 2000 random joint values of every finger of both hands and
+    of the PUMA's arm, and within a third of the farthest sampled (a bound, not a guess)."""
+    from robot_models.registry import load_arm
+
+    chains = [f.chain for h in ("utah_mit", "allegro") for f in load_hand(h).fingers.values()]
+    chains.append(load_arm("puma560").chain)
+    rng = np.random.default_rng(0)
+    for chain in chains:
+        Q = rng.uniform(chain.lower, chain.upper, size=(2000, chain.dof))
+        far = float(np.linalg.norm(chain.batch_tips(Q), axis=1).max())
+        assert far <= chain.reach + 1e-12
+        assert chain.reach < 1.5 * far, (chain.tip_frame, chain.reach, far)

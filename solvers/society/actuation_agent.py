@@ -115,6 +115,15 @@ def simulate(
     base = dict(mass=m, friction=float(friction), timestep=o.timestep)
     if not commands:
         return SimulationResult("error", "no finger packets to execute", **base)  # type: ignore[arg-type]
+    for c in commands:  # a contact no fingertip can reach: nothing to close on, no run
+        f = hand.finger(c.name)
+        far, reach = float(np.linalg.norm(c.contact)), f.chain.reach + f.tip_radius
+        if far > reach + o.preshape_clearance:
+            why = (
+                f"the {c.name} contact is {far:.3g} m from the palm, beyond its finger's "
+                f"reach ({reach:.3g} m): the plan cannot be executed"
+            )
+            return SimulationResult("error", why, **base)  # type: ignore[arg-type]
     try:
         plans = [finger_plan(hand, c, o.preshape_clearance) for c in commands]
         tips = {f: hand.finger(f).spec.tip_frame for f in hand.finger_names}
