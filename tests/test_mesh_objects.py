@@ -300,6 +300,20 @@ def _upload(server, data: bytes, spec: str, filename: str = "thing.bin"):
     )
 
 
+def two_site_plan(name: str, a: list[float], b: list[float], iterations: int) -> dict:
+    """A handless plan request on the stored mesh ``name`` at (0.5, 0, 0.3): site a fixed
+    at ``a``, site b starting at ``b`` (initial contact positions [m], as a request gives them)."""
+    return {
+        "hand": None,
+        "object": {"type": "mesh", "name": name, "pose": {"position": [0.5, 0, 0.3]}},
+        "fingers": ["a", "b"],
+        "fixed_contacts": ["a"],
+        "task": {"stability": [1, 1, 1, 1, 1, 1]},
+        "initial": {"contacts": {"a": {"position": a}, "b": {"position": b}}},
+        "options": {"max_iterations": iterations},
+    }
+
+
 def test_upload_plan_and_delete_a_mesh_over_http(server, tmp_path) -> None:
     """POST a mesh (a PLY named .stl: told by content), GET it, plan on it by name, DELETE
     it; the centre of mass and mass as loaded."""
@@ -322,17 +336,7 @@ def test_upload_plan_and_delete_a_mesh_over_http(server, tmp_path) -> None:
     listed = httpx.get(server.url + "/v1/models/objects").json()
     assert [o["name"] for o in listed] == ["crate"]
     assert httpx.get(server.url + "/v1/models/objects/crate").json()["volume"] == info["volume"]
-    plan = {
-        "hand": None,
-        "object": {"type": "mesh", "name": "crate", "pose": {"position": [0.5, 0, 0.3]}},
-        "fingers": ["a", "b"],
-        "fixed_contacts": ["a"],
-        "task": {"stability": [1, 1, 1, 1, 1, 1]},
-        "initial": {
-            "contacts": {"a": {"position": [0.52, 0, 0.3]}, "b": {"position": [-0.02, 0.01, 0.01]}}
-        },
-        "options": {"max_iterations": 20},
-    }
+    plan = two_site_plan("crate", [0.52, 0, 0.3], [-0.02, 0.01, 0.01], 20)
     p = httpx.post(server.url + "/v1/plans", json=plan, timeout=120)
     assert p.status_code == 201, p.text
     contact = np.array(p.json()["contacts"][0]["position"])
@@ -451,17 +455,7 @@ def test_a_plan_on_a_mesh_deleted_or_replaced_since_is_refused_not_redrawn(serve
 
     ball = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
     assert _upload(server, exported(ball, "stl"), json.dumps({"name": "ball"})).status_code == 201
-    plan = {
-        "hand": None,
-        "object": {"type": "mesh", "name": "ball", "pose": {"position": [0.5, 0, 0.3]}},
-        "fingers": ["a", "b"],
-        "fixed_contacts": ["a"],
-        "task": {"stability": [1, 1, 1, 1, 1, 1]},
-        "initial": {
-            "contacts": {"a": {"position": [0.6, 0, 0.3]}, "b": {"position": [0.4, 0.01, 0.3]}}
-        },
-        "options": {"max_iterations": 5},
-    }
+    plan = two_site_plan("ball", [0.6, 0, 0.3], [0.4, 0.01, 0.3], 5)
     first = httpx.post(server.url + "/v1/plans", json=plan, timeout=120)
     assert first.status_code == 201, first.text
     url = server.url + first.headers["location"]
