@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import multiprocessing as mp
 import os
+import threading
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -85,5 +86,17 @@ class ModelPool:
                 503, "Model process died", "the process drawing or computing it died; retry"
             ) from None
 
-    def shutdown(self) -> None:
-        self._pool.shutdown(wait=False, cancel_futures=True)
+    def shutdown(self, timeout_s: float = 10.0) -> None:
+        """Stop the pool: waiting queued work cancelled, then its processes joined, so that
+        its queues' semaphores are released (with ``wait=False`` a stopped server logged "5
+        leaked semaphore objects"). A process still busy after ``timeout_s`` is killed."""
+        pool = self._pool
+        joined = threading.Thread(
+            target=pool.shutdown, kwargs={"wait": True, "cancel_futures": True}, daemon=True
+        )
+        joined.start()
+        joined.join(timeout_s)
+        if joined.is_alive():
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
+                process.kill()
+            joined.join(timeout_s)

@@ -19,7 +19,10 @@ def free_port() -> int:
 
 
 class Server:
-    def __init__(self, database: Path, cache: Path, samples: int = 2**16) -> None:
+    def __init__(
+        self, database: Path, cache: Path, samples: int = 2**16, log: Path | None = None
+    ) -> None:
+        self.log = log  # where the server's stderr goes (nowhere when None)
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.env = {
@@ -31,21 +34,26 @@ class Server:
         self.proc: subprocess.Popen[bytes] | None = None
 
     def start(self) -> Server:
-        self.proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "service.cli",
-                "serve",
-                "--port",
-                str(self.port),
-                "--log-level",
-                "warning",
-            ],
-            env=self.env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
+        err = subprocess.DEVNULL if self.log is None else self.log.open("ab")
+        try:
+            self.proc = subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "service.cli",
+                    "serve",
+                    "--port",
+                    str(self.port),
+                    "--log-level",
+                    "warning",
+                ],
+                env=self.env,
+                stdout=subprocess.DEVNULL,
+                stderr=err,
+            )
+        finally:
+            if not isinstance(err, int):
+                err.close()  # the server has its own copy
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
             try:
