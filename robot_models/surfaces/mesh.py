@@ -30,8 +30,6 @@ from collections.abc import Iterator
 import coal
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from robot_models.arrays import Array, IntArray
 from robot_models.errors import ShapeError
@@ -44,6 +42,11 @@ CREASE = np.radians(45.0)  # [rad] faces further apart than this do not blend th
 
 def _bodies(n_vertices: int, F: IntArray, P: Array) -> list[tuple[IntArray, Array, Array]]:
     """The mesh's connected pieces: each one's faces and bounding box (lo, hi)."""
+    # Imported here: scipy.sparse.csgraph costs about 0.13 s at start-up, and a plan on a
+    # primitive object never loads a mesh.
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     edges = np.concatenate([F[:, [0, 1]], F[:, [1, 2]]])
     graph = coo_matrix(
         (np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n_vertices, n_vertices)
