@@ -4,8 +4,11 @@ the request's mass (inertia of the solid shape, uniform density) and friction.
 Shapes: sphere, ellipsoid and cylinder are MuJoCo primitives (the cylinder's caps are flat,
 as the planner's); the rounded box is the convex hull of eight corner spheres (a mesh, exact
 up to the sampling of the corners), which MuJoCo collides as the convex set it is. A
-triangle mesh (a surface with ``vertices`` and ``faces``) is a mesh geom: MuJoCo collides it
-as its convex hull, so a concave object is simulated as its hull (its inertia is the mesh's).
+triangle mesh (a surface with ``vertices`` and ``faces``) is one mesh geom per closed body
+(``MeshSurface.body_faces``: a V-HACD file's convex pieces), each with its share of the mass
+by volume, so the object collides as the union of its pieces, the shape the planner plans
+on. MuJoCo collides each mesh geom as its convex hull: a single non-convex body is simulated
+as its hull (decompose it first for more).
 """
 
 from __future__ import annotations
@@ -83,15 +86,45 @@ def add_object(spec: mujoco.MjSpec, surface: Surface, mass: float, friction: flo
         geom.type = mujoco.mjtGeom.mjGEOM_MESH
         geom.meshname = "object_mesh"
     elif hasattr(surface, "vertices") and hasattr(surface, "faces"):  # a triangle mesh
-        V = np.asarray(surface.vertices, float)
-        F = np.asarray(surface.faces, int)
-        spec.add_mesh(
-            name="object_mesh", uservert=V.reshape(-1).tolist(), userface=F.reshape(-1).tolist()
-        )
-        geom.type = mujoco.mjtGeom.mjGEOM_MESH
-        geom.meshname = "object_mesh"
+        pieces = mesh_pieces(surface)
+        total = sum(volume for _, _, volume in pieces)
+        for j, (V, F, volume) in enumerate(pieces):
+            g = geom if j == 0 else body.add_geom(name=f"{OBJECT_GEOM}_{j}")
+            spec.add_mesh(
+                name=f"object_mesh_{j}",
+                uservert=V.reshape(-1).tolist(),
+                userface=F.reshape(-1).tolist(),
+            )
+            g.type = mujoco.mjtGeom.mjGEOM_MESH
+            g.meshname = f"object_mesh_{j}"
+            _object_contact(g, mass * volume / total, friction)
+        return
     else:
         raise SceneError(f"no MuJoCo geometry for a {type(surface).__name__}")
+    _object_contact(geom, mass, friction)
+
+
+def mesh_pieces(surface: Surface) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """A triangle mesh's closed bodies (``body_faces``; the whole mesh when it has none), each
+    as its own vertices, its faces into them and its volume [m^3] (divergence theorem)."""
+    V = np.asarray(surface.vertices, dtype=np.float64)  # type: ignore[attr-defined]
+    F = np.asarray(surface.faces, dtype=np.int64)  # type: ignore[attr-defined]
+    bodies = getattr(surface, "body_faces", None) or [np.arange(len(F))]
+    out = []
+    for faces in bodies:
+        used, local = np.unique(F[faces], return_inverse=True)
+        Fb = local.reshape(-1, 3)
+        Vb = V[used]
+        a, b, c = Vb[Fb[:, 0]], Vb[Fb[:, 1]], Vb[Fb[:, 2]]
+        volume = abs(float(np.einsum("ij,ij->", a, np.cross(b, c)))) / 6.0
+        out.append((Vb, Fb, volume))
+    if sum(v for _, _, v in out) <= 0:
+        raise SceneError("the mesh encloses no volume")
+    return out
+
+
+def _object_contact(geom: mujoco.MjsGeom, mass: float, friction: float) -> None:
+    """An object geom's mass and its contact with the fingers."""
     geom.mass = float(mass)
     geom.friction = [float(friction), TORSIONAL, ROLLING]
     geom.condim = CONDIM
