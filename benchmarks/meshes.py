@@ -182,12 +182,15 @@ def markdown(plans: list[dict[str, object]], queries: list[dict[str, object]]) -
         fit = [r for r in plans if r["fits"]]
         wall = statistics.median(float(r["wall_s"]) for r in plans)  # type: ignore[arg-type]
         holds = sum(bool(r["holds"]) for r in fit)
+        simulated = [r for r in plans if r.get("simulation")]
+        held = sum(r["simulation"] == "held" for r in simulated)
+        physics = f"{held}/{len(simulated)}" if simulated else "-"
         out += [
             f"| force closure, pairs that fit ({FIT[0] * 100:.0f}-{FIT[1] * 100:.0f} cm) "
             "| force closure, all pairs | grip forces hold, pairs that fit "
-            "| median plan wall [s] |",
-            "|---|---|---|---|",
-            f"| {rate(fit)} | {rate(plans)} | {holds}/{len(fit)} | {wall:.1f} |",
+            "| held in physics, all pairs | median plan wall [s] |",
+            "|---|---|---|---|---|",
+            f"| {rate(fit)} | {rate(plans)} | {holds}/{len(fit)} | {physics} | {wall:.1f} |",
             "",
             "| mesh | faces | smallest extent [cm] | fits | hand | status | closure | epsilon "
             "| holds | wall [s] | simulation |",

@@ -27,6 +27,10 @@ import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import TYPE_CHECKING  # noqa: E402
+
+if TYPE_CHECKING:
+    from schemas.plan import PlanRequest
 
 ROOT = Path(__file__).resolve().parent.parent
 HASHED = ("status", "hand_pose", "contacts", "fingers", "metrics", "forces", "trajectory")
@@ -58,6 +62,14 @@ def request_files(folder: Path, examples: bool, suite_every: int) -> list[Path]:
     return paths
 
 
+def lifted(req: PlanRequest) -> PlanRequest:
+    """The request with its deadline lifted to 600 s, so that no plan depends on the
+    machine's speed. The deadline is an option: a top-level ``deadline_s`` given to
+    ``model_copy`` was silently ignored until 2026-12-22, so a plan near the 10 s default
+    could depend on the load."""
+    return req.model_copy(update={"options": req.options.model_copy(update={"deadline_s": 600.0})})
+
+
 def worker(paths: list[str]) -> None:
     """Plan each request file with the code on sys.path, its deadline lifted; one JSON line
     per plan."""
@@ -71,7 +83,7 @@ def worker(paths: list[str]) -> None:
     params, cache = build_parameters(), get_settings().cache_dir
     for p in paths:
         req = resolve_mesh_file(load_request(p, PlanRequest), None, p)
-        req = req.model_copy(update={"deadline_s": 600.0})
+        req = lifted(req)
         t0 = time.perf_counter()
         plan = run_plan(req, cache, params, None).model_dump(mode="json")
         row = {"request": Path(p).stem, "hash": fingerprint(plan), "status": plan["status"]}

@@ -264,3 +264,23 @@ def test_a_projection_is_the_projected_point(which: str, request) -> None:
         assert np.array_equal(pr.normal, want.normal)
         assert np.array_equal(pr.point.dn_ds, want.dn_ds)
         assert np.array_equal(pr.point.shape_operator, want.shape_operator)
+
+
+def test_a_mesh_site_is_flat_on_a_face_and_on_a_seam_between_bodies_not_at_an_edge() -> None:
+    """A 4 x 4 x 14 cm carton: its face's middle is flat, 1 mm from an edge is not. Two
+    bodies touching along a face (as a V-HACD file's pieces do): a site on their common
+    plane next to the seam is flat, since the union carries on."""
+    carton = trimesh.creation.box([0.04, 0.04, 0.14])
+    s = MeshSurface(carton.vertices, carton.faces)
+    assert s.flat_around(s.project([0.0, 0.1, 0.0]), 0.004, 0.001)
+    assert not s.flat_around(s.project([0.019, 0.1, 0.0]), 0.004, 0.001)
+    assert not s.flat_around(s.project([0.0, 0.1, 0.069]), 0.004, 0.001)
+    a = trimesh.creation.box([0.04, 0.04, 0.04])
+    b = trimesh.creation.box([0.04, 0.04, 0.04])
+    b.apply_translation([0.04, 0.0, 0.0])  # touching a along x = 0.02
+    m = trimesh.util.concatenate([a, b])
+    union = MeshSurface(m.vertices, m.faces)
+    seam = union.project([0.019, 0.0, 0.1])  # on the top plane, 1 mm from the seam
+    assert np.allclose(seam.normal, [0, 0, 1])
+    assert union.flat_around(seam, 0.004, 0.001)
+    assert not union.flat_around(union.project([0.059, 0.0, 0.1]), 0.004, 0.001)  # the far edge

@@ -7,7 +7,7 @@ import copy
 
 import numpy as np
 
-from benchmarks.plan_fingerprints import fingerprint
+from benchmarks.plan_fingerprints import fingerprint, lifted
 from schemas.plan import PlanRequest
 from service.cli.common import build_parameters, load_request
 from service.examples import examples_dir
@@ -33,3 +33,15 @@ def test_a_fingerprint_is_the_plans_outcome_to_the_last_bit() -> None:
     e = copy.deepcopy(a)
     e["trajectory"][-1]["task_error"] *= 1 + 1e-15
     assert fingerprint(e) != fingerprint(a)
+
+
+def test_the_compared_plans_have_their_deadline_lifted() -> None:
+    """The worker's requests plan to 600 s, whatever their own deadline, and keep every
+    other option."""
+    req = load_request(str(examples_dir() / "allegro_sphere.json"), PlanRequest)
+    out = lifted(req)
+    assert out.options.deadline_s == 600.0 != req.options.deadline_s
+    assert out.options.model_dump(exclude={"deadline_s"}) == req.options.model_dump(
+        exclude={"deadline_s"}
+    )
+    assert out.model_dump(exclude={"options"}) == req.model_dump(exclude={"options"})

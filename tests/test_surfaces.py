@@ -269,3 +269,32 @@ def test_bad_points_are_typed_errors() -> None:
         Cylinder().projection([np.inf, 0, 0])
     with pytest.raises(ShapeError):
         RoundedBox([0.1, 0.1, 0.1], 0.01).point_at(0.0, 0.0)
+
+
+def test_flat_around_is_the_sphere_s_closed_form() -> None:
+    """Probes 4 mm out along the tangent plane and 1 mm below it lie inside a sphere of
+    radius R exactly when 16 + 1 < 2 R (in mm): a sphere sharper than 8.5 mm is a bump."""
+    for R, flat in ((0.0084, False), (0.0086, True), (0.04, True)):
+        s = Sphere(R)
+        for direction in ([0, 0, 1.0], [1.0, -2.0, 0.5]):
+            site = s.project(np.asarray(direction) * R * 3)
+            assert s.flat_around(site, 0.004, 0.001) is flat, (R, direction)
+
+
+def test_flat_around_tells_a_face_from_its_edges() -> None:
+    """On a box with 0.5 mm rounded edges, a site more than 4 mm from a side face is flat
+    (1 mm below the top, where the probes lie, the side is flat), a nearer one is on an
+    edge; on a cylinder, the side near a cap's rim and the cap near the rim are on an edge,
+    the middle of either is flat."""
+    box = RoundedBox([0.05, 0.03, 0.02], 0.0005)
+    for x, flat in ((0.0, True), (0.0455, True), (0.0465, False), (0.049, False)):
+        site = box.project([x, 0.0, 0.1])  # the +z face, x from its centre to its edge
+        assert box.flat_around(site, 0.004, 0.001) is flat, x
+    cyl = Cylinder(0.03, 0.2)  # caps at z = +-0.1
+    for point, flat in (
+        ([0.1, 0.0, 0.0], True),  # the side's middle
+        ([0.1, 0.0, 0.098], False),  # the side, 2 mm from the rim
+        ([0.0, 0.0, 0.2], True),  # a cap's centre
+        ([0.028, 0.0, 0.2], False),  # a cap, 2 mm from the rim
+    ):
+        assert cyl.flat_around(cyl.project(point), 0.004, 0.001) is flat, point

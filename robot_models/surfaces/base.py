@@ -204,6 +204,21 @@ class Surface(ABC):
         X = np.atleast_2d(np.asarray(X, dtype=float))
         return np.array([self.signed_distance(x) for x in X])
 
+    def flat_around(self, point: SurfacePoint, radius: float, depth: float) -> bool:
+        """Whether the surface carries on around ``point`` for ``radius`` [m] in every tangent
+        direction, bending away from the tangent plane by less than ``depth`` [m] there: the
+        points ``radius`` out along eight tangent directions and ``depth`` below the tangent
+        plane all lie inside the object. False at an edge or a corner, and on a bump sharper
+        than a sphere of radius about radius^2 / (2 depth): where a fingertip's contact
+        would roll off its site."""
+        angles = np.arange(8) * (np.pi / 4)
+        probes = (
+            point.position
+            + radius * (np.cos(angles)[:, None] * point.t1 + np.sin(angles)[:, None] * point.t2)
+            - depth * point.normal
+        )
+        return bool(np.all(self.signed_distances(probes) < 0))
+
     def first_within(self, path: ArrayLike, reach: float) -> tuple[int, float] | None:
         """The first of the object-frame points ``path`` (N, 3), in order, whose signed
         distance is at most ``reach`` [m], and that distance; None when none is. A shape

@@ -40,6 +40,12 @@ from solvers.society.state import GraspState
 from solvers.subproblems.task_error import TaskErrorResult
 
 DEADLINE_MESSAGE = "the deadline ({:g} s) passed after {} iterations: the state reached then"
+# A site counts as on an edge when the surface does not carry on for EDGE_RADIUS [m] around
+# it within EDGE_DEPTH [m] of its tangent plane (``Surface.flat_around``): a fingertip placed
+# there touches a few mm off its site (the close's offsets, docs/physics.md) and rolls over
+# the edge. On real meshes (a milk carton, a bottle's hull) such plans dropped in physics.
+EDGE_RADIUS = 0.004
+EDGE_DEPTH = 0.001
 
 
 def _held(plan: GraspPlan) -> bool:
@@ -50,17 +56,21 @@ def _held(plan: GraspPlan) -> bool:
 
 def _done(plan: GraspPlan) -> bool:
     """The search may stop: the deadline, or a plan ``_held`` by the fingertips (no distal
-    link nearer the object than its fingertip)."""
-    return plan.status == "deadline" or (_held(plan) and not plan.distal_first)
+    link nearer the object than its fingertip) with no site on an edge."""
+    return plan.status == "deadline" or (
+        _held(plan) and not plan.distal_first and not plan.edge_sites
+    )
 
 
-def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, float, bool, bool, float]:
+def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, float, bool, int, bool, float]:
     ev = plan.evaluation
     err = ev.error.error if np.isfinite(ev.error.error) else np.inf
     pushes = ev.pushes_held or not ev.pushes
     held = 1.0 if pushes else ev.push_fraction  # of the push, where not all of it
     tips = not plan.distal_first
-    return (plan.status == "met", ev.holds, pushes, held, tips, ev.metrics.force_closure, -err)
+    flat = -len(plan.edge_sites)  # the fewer sites on an edge the better
+    met = plan.status == "met"
+    return (met, ev.holds, pushes, held, tips, flat, ev.metrics.force_closure, -err)
 
 
 class ConditioningAgent:
@@ -112,9 +122,10 @@ class ConditioningAgent:
         """Plan from the best few starts (``starts``: the first round by task error, then,
         when no plan holds through the pushes, a second round by the push held, going on
         past its first ``PUSH_STARTS_KEPT`` while none does) until one plan meets the task
-        with a grip that holds through the pushes, by its fingertips; keep the best plan:
-        task met and held first, then held through the pushes (else the most of the push),
-        then force closure, then the lowest task error (the earliest on ties)."""
+        with a grip that holds through the pushes, by its fingertips, no site on an edge;
+        keep the best plan: task met and held first, then held through the pushes (else the
+        most of the push), then by the fingertips, then the fewest sites on an edge, then
+        force closure, then the lowest task error (the earliest on ties)."""
         t0 = time.perf_counter()
         p, model = self.problem, self.model
         model.deadline = t0 + p.deadline_s
@@ -277,6 +288,14 @@ class ConditioningAgent:
             distal = self.clearance.distal_first(state, gaps)
         if distal and status == "met":
             message += f"; the distal links of {', '.join(distal)} are nearer than their fingertips"
+        edges = tuple(
+            c.finger
+            for c in ev.contacts
+            if c.finger is not None
+            and not state.surface.flat_around(c.point, EDGE_RADIUS, EDGE_DEPTH)
+        )
+        if edges and status == "met":
+            message += f"; the sites of {', '.join(edges)} are on an edge of the object"
         return GraspPlan(
             status,
             state,
@@ -291,6 +310,7 @@ class ConditioningAgent:
             model.settings.grip,
             self.task.load,
             distal,
+            edges,
         )
 
 

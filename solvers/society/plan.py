@@ -89,6 +89,8 @@ class GraspPlan:
     load: Array = field(default_factory=lambda: np.zeros(6))  # what the fingers exert
     # fingers whose distal link is nearer the object than their fingertip (``clearance``)
     distal_first: tuple[str, ...] = ()
+    # fingers whose site is on an edge of the object (``Surface.flat_around``)
+    edge_sites: tuple[str, ...] = ()
 
     @property
     def error(self) -> TaskErrorResult:
