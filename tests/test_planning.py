@@ -17,7 +17,7 @@ from service.errors import InvalidRequestError
 from service.examples import examples_dir
 from service.mappers.commands import hand_command_out, hand_commands_of, stored_hand_commands
 from service.mappers.plan import plan_out
-from solvers.society import conditioning_agent, starts
+from solvers.society import conditioning_agent, plan_choice, starts
 from solvers.society.commands import DEFAULT_MOUNT
 from tests.helpers import record_plans
 
@@ -170,7 +170,7 @@ def test_the_kept_plan_reports_every_start_s_solves_and_time(workspace_cache, mo
     problem = planning.plan_problem(req, *workspace_cache)
     agent = conditioning_agent.ConditioningAgent(problem)
     own = record_plans(agent, monkeypatch)
-    monkeypatch.setattr(conditioning_agent, "_quality", lambda p: -p.total_time_s)
+    monkeypatch.setattr(plan_choice, "quality", lambda p: -p.total_time_s)
     monkeypatch.setattr(starts, "PUSH_STARTS_MAX", 0)  # the first round only
     plan = agent.run()
     assert len(own) == conditioning_agent.STARTS_KEPT  # none ended the search

@@ -156,13 +156,13 @@ def test_the_second_round_goes_on_until_a_plan_holds_through_the_push(
     nothing, and none of the first round's plans nor of the second round's first
     PUSH_STARTS_KEPT holds through the push. The search goes on (up to PUSH_STARTS_MAX
     starts) and stops at the first plan that does, which is kept."""
-    from solvers.society import conditioning_agent
+    from solvers.society import plan_choice
 
     problem = plan_problem(PlanRequest.model_validate(HEAVY_SPHERE), *workspace_cache)
     agent = ConditioningAgent(problem)
     own = record_plans(agent, monkeypatch)
     plan = agent.run()
-    held = [conditioning_agent._held(p) for p in own]
+    held = [plan_choice.held(p) for p in own]
     before = starts.STARTS_KEPT + starts.PUSH_STARTS_KEPT
     assert before < len(own) <= starts.STARTS_KEPT + starts.PUSH_STARTS_MAX
     assert held[-1] and not any(held[:-1])  # it stopped at the first that holds

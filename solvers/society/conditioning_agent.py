@@ -27,7 +27,7 @@ from dataclasses import replace
 import numpy as np
 
 from solvers.errors import SubproblemError
-from solvers.society import starts
+from solvers.society import plan_choice, starts
 from solvers.society.clearance import hand_clearance
 from solvers.society.evaluation import HandPlacement, evaluate, object_task, within_tolerance
 from solvers.society.grasp_model import GraspModel
@@ -40,37 +40,6 @@ from solvers.society.state import GraspState
 from solvers.subproblems.task_error import TaskErrorResult
 
 DEADLINE_MESSAGE = "the deadline ({:g} s) passed after {} iterations: the state reached then"
-# A site counts as on an edge when the surface does not carry on for EDGE_RADIUS [m] around
-# it within EDGE_DEPTH [m] of its tangent plane (``Surface.flat_around``): a fingertip placed
-# there touches a few mm off its site (the close's offsets, docs/physics.md) and rolls over
-# the edge. On real meshes (a milk carton, a bottle's hull) such plans dropped in physics.
-EDGE_RADIUS = 0.004
-EDGE_DEPTH = 0.001
-
-
-def _held(plan: GraspPlan) -> bool:
-    """The task met with a grip that holds through the pushes (or needs none)."""
-    ev = plan.evaluation
-    return plan.status == "met" and (ev.pushes_held or not ev.pushes)
-
-
-def _done(plan: GraspPlan) -> bool:
-    """The search may stop: the deadline, or a plan ``_held`` by the fingertips (no distal
-    link nearer the object than its fingertip) with no site on an edge."""
-    return plan.status == "deadline" or (
-        _held(plan) and not plan.distal_first and not plan.edge_sites
-    )
-
-
-def _quality(plan: GraspPlan) -> tuple[bool, bool, bool, float, bool, int, bool, float]:
-    ev = plan.evaluation
-    err = ev.error.error if np.isfinite(ev.error.error) else np.inf
-    pushes = ev.pushes_held or not ev.pushes
-    held = 1.0 if pushes else ev.push_fraction  # of the push, where not all of it
-    tips = not plan.distal_first
-    flat = -len(plan.edge_sites)  # the fewer sites on an edge the better
-    met = plan.status == "met"
-    return (met, ev.holds, pushes, held, tips, flat, ev.metrics.force_closure, -err)
 
 
 class ConditioningAgent:
@@ -151,22 +120,22 @@ class ConditioningAgent:
         plans: list[GraspPlan] = []
         for _, start in ranked[:STARTS_KEPT]:
             plans.append(self._plan_from(start, t0))
-            if _done(plans[-1]):
+            if plan_choice.done(plans[-1]):
                 break  # a plan that meets the task and holds through the pushes
         in_time = time.perf_counter() - t0 < p.deadline_s
-        if in_time and not _done(plans[-1]) and plans[-1].evaluation.pushes:
+        if in_time and not plan_choice.done(plans[-1]) and plans[-1].evaluation.pushes:
             rest = ranked[STARTS_KEPT:]
             second = push_starts(p, model, self.clearance, self.task, rest)
             for k, start in enumerate(second):
-                if k >= starts.PUSH_STARTS_KEPT and any(map(_held, plans)):
+                if k >= starts.PUSH_STARTS_KEPT and any(map(plan_choice.held, plans)):
                     break
                 plans.append(self._plan_from(start, t0))
-                if _done(plans[-1]):
+                if plan_choice.done(plans[-1]):
                     break
         # The kept plan reports the whole run: every start's solves and time, not only those
         # up to its own end.
         return replace(
-            max(plans, key=_quality),
+            max(plans, key=plan_choice.quality),
             solves=model.counter.solves,
             solve_time_s=model.counter.solve_time_s,
             total_time_s=time.perf_counter() - t0,
@@ -288,12 +257,7 @@ class ConditioningAgent:
             distal = self.clearance.distal_first(state, gaps)
         if distal and status == "met":
             message += f"; the distal links of {', '.join(distal)} are nearer than their fingertips"
-        edges = tuple(
-            c.finger
-            for c in ev.contacts
-            if c.finger is not None
-            and not state.surface.flat_around(c.point, EDGE_RADIUS, EDGE_DEPTH)
-        )
+        edges = plan_choice.edge_sites(state.surface, ev.contacts)
         if edges and status == "met":
             message += f"; the sites of {', '.join(edges)} are on an edge of the object"
         return GraspPlan(
