@@ -9,15 +9,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from robot_models.surfaces import Surface
+from solvers.society.edges import on_edge
 from solvers.society.evaluation import ContactReport
 from solvers.society.plan import GraspPlan
-
-# A site counts as on an edge when the surface does not carry on for EDGE_RADIUS [m] around
-# it within EDGE_DEPTH [m] of its tangent plane (``Surface.flat_around``): a fingertip placed
-# there touches a few mm off its site (the close's offsets, docs/physics.md) and rolls over
-# the edge. On real meshes (a milk carton, a bottle's hull) such plans dropped in physics.
-EDGE_RADIUS = 0.004
-EDGE_DEPTH = 0.001
 
 
 def held(plan: GraspPlan) -> bool:
@@ -49,9 +43,5 @@ def quality(plan: GraspPlan) -> tuple[bool, bool, bool, float, bool, int, bool, 
 
 
 def edge_sites(surface: Surface, contacts: Sequence[ContactReport]) -> tuple[str, ...]:
-    """The fingers whose site is on an edge of the object."""
-    return tuple(
-        c.finger
-        for c in contacts
-        if c.finger is not None and not surface.flat_around(c.point, EDGE_RADIUS, EDGE_DEPTH)
-    )
+    """The fingers whose site is on an edge of the object (``edges.on_edge``)."""
+    return tuple(c.finger for c in contacts if c.finger is not None and on_edge(surface, c.point))
