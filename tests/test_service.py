@@ -358,45 +358,12 @@ def _descendants(pid: int) -> set[int]:
     return out
 
 
-def test_kill_9_of_the_server_leaves_no_process_behind(tmp_path, workspace_cache) -> None:
-    """After a plan, its figure and its packets (plan workers, model processes, the fork
-    server and the resource tracker all started), kill -9 of the server: every process it
-    started exits within 5 s. The model processes used to stay, and the fork server with
-    them (each holds the fork server's liveness pipe)."""
-    import os
-    import signal
-
+def _busy_server(
+    tmp_path: Path, workspace_cache, log: Path | None = None
+) -> tuple[Server, set[int]]:
+    """A server after a plan, its figure and its packets (plan workers, model processes, the
+    fork server and the resource tracker all started), and the processes it started."""
     cache, params = workspace_cache
-    s = Server(tmp_path / "db.sqlite3", cache, params.samples).start()
-    try:
-        r = httpx.post(s.url + "/v1/plans", json=body("fig4_two_sites"), timeout=120)
-        assert r.status_code == 201
-        plan = s.url + "/v1/plans/" + r.json()["id"]
-        assert httpx.get(plan + "/figure.png", timeout=120).status_code == 200
-        assert httpx.get(plan + "/commands", timeout=120).status_code == 200
-        assert s.proc is not None
-        started = _descendants(s.proc.pid)
-        assert len(started) >= 4  # fork server, resource tracker, a worker, a model process
-        os.kill(s.proc.pid, signal.SIGKILL)
-        s.proc.wait(timeout=30)
-        s.proc = None
-        for _ in range(100):
-            left = {p for p in started if _alive(p)}
-            if not left:
-                break
-            time.sleep(0.05)
-        assert not left, f"processes left running: {sorted(left)}"
-    finally:
-        s.stop()
-
-
-def test_a_stopped_server_releases_what_it_started(tmp_path, workspace_cache) -> None:
-    """After a plan, its figure and its packets, SIGTERM: the server exits (0, or by the
-    signal uvicorn re-raises), every process it started is gone within 5 s, and its log has
-    no traceback and no leaked semaphores (the model pool's queues, released only when its
-    processes are joined: "5 leaked semaphore objects" until 2026-12-22)."""
-    cache, params = workspace_cache
-    log = tmp_path / "server.log"
     s = Server(tmp_path / "db.sqlite3", cache, params.samples, log=log).start()
     try:
         r = httpx.post(s.url + "/v1/plans", json=body("fig4_two_sites"), timeout=120)
@@ -406,19 +373,57 @@ def test_a_stopped_server_releases_what_it_started(tmp_path, workspace_cache) ->
         assert httpx.get(plan + "/commands", timeout=120).status_code == 200
         assert s.proc is not None
         started = _descendants(s.proc.pid)
-        assert len(started) >= 4
-        proc, s.proc = s.proc, None
-        proc.terminate()
-        # uvicorn stops gracefully on SIGTERM, then raises the signal again as it exits
-        assert proc.wait(timeout=60) in (0, -15)
-    finally:
+        assert len(started) >= 4  # fork server, resource tracker, a worker, a model process
+    except BaseException:
         s.stop()
+        raise
+    return s, started
+
+
+def _none_left(started: set[int]) -> None:
+    """Every one of the processes exits within 5 s."""
     for _ in range(100):
         left = {p for p in started if _alive(p)}
         if not left:
             break
         time.sleep(0.05)
     assert not left, f"processes left running: {sorted(left)}"
+
+
+def test_kill_9_of_the_server_leaves_no_process_behind(tmp_path, workspace_cache) -> None:
+    """After a plan, its figure and its packets, kill -9 of the server: every process it
+    started exits within 5 s. The model processes used to stay, and the fork server with
+    them (each holds the fork server's liveness pipe)."""
+    import os
+    import signal
+
+    s, started = _busy_server(tmp_path, workspace_cache)
+    try:
+        assert s.proc is not None
+        os.kill(s.proc.pid, signal.SIGKILL)
+        s.proc.wait(timeout=30)
+        s.proc = None
+        _none_left(started)
+    finally:
+        s.stop()
+
+
+def test_a_stopped_server_releases_what_it_started(tmp_path, workspace_cache) -> None:
+    """After a plan, its figure and its packets, SIGTERM: the server exits (0, or by the
+    signal uvicorn re-raises), every process it started is gone within 5 s, and its log has
+    no traceback and no leaked semaphores (the model pool's queues, released only when its
+    processes are joined: "5 leaked semaphore objects" until 2026-12-22)."""
+    log = tmp_path / "server.log"
+    s, started = _busy_server(tmp_path, workspace_cache, log)
+    try:
+        assert s.proc is not None
+        proc, s.proc = s.proc, None
+        proc.terminate()
+        # uvicorn stops gracefully on SIGTERM, then raises the signal again as it exits
+        assert proc.wait(timeout=60) in (0, -15)
+    finally:
+        s.stop()
+    _none_left(started)
     text = log.read_text()
     assert "serving on" in text  # the log is the server's
     assert "leaked" not in text and "Traceback" not in text, text
