@@ -5,10 +5,17 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pytest
 import trimesh
 
 from robot_models.surfaces.mesh import MeshSurface
-from solvers.society.physics.objects import OBJECT_BODY, add_object, mesh_pieces
+from solvers.society.physics.objects import (
+    MAX_PIECES,
+    OBJECT_BODY,
+    SceneError,
+    add_object,
+    mesh_pieces,
+)
 
 A_SIZE, A_AT = np.array([0.08, 0.02, 0.02]), np.array([0.0, 0.0, 0.0])  # [m]
 B_SIZE, B_AT = np.array([0.02, 0.06, 0.02]), np.array([-0.03, 0.04, 0.0])
@@ -79,3 +86,15 @@ def test_a_mesh_of_one_body_is_one_geom_with_all_the_mass() -> None:
     assert sum(1 for g in range(model.ngeom) if model.geom_bodyid[g] == body) == 1
     assert np.isclose(model.body_mass[body], 0.3, rtol=1e-9)
     assert np.allclose(data.xipos[body], 0.0, atol=1e-9)
+
+
+def test_a_mesh_of_more_bodies_than_the_simulation_takes_is_a_scene_error() -> None:
+    """MAX_PIECES + 1 separate little cubes: refused with the count, not compiled."""
+    cubes = []
+    for k in range(MAX_PIECES + 1):
+        c = trimesh.creation.box([0.004] * 3)
+        c.apply_translation([0.005 * (k % 16), 0.005 * (k // 16), 0.0])
+        cubes.append(c)
+    m = trimesh.util.concatenate(cubes)
+    with pytest.raises(SceneError, match=f"{MAX_PIECES + 1} closed bodies"):
+        add_object(mujoco.MjSpec(), MeshSurface(m.vertices, m.faces), 0.1, 0.5)

@@ -35,6 +35,9 @@ CONDIM = 4
 SOLREF = (0.005, 1.0)
 SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
 TORSIONAL, ROLLING = 0.002, 0.0001  # [m]; ROLLING is unused by condim 4
+# A mesh's closed bodies simulated at most (one geom each): V-HACD writes up to 64 by
+# default; thousands of tiny ones would make the scene's compile and collisions the cost.
+MAX_PIECES = 256
 
 
 class SceneError(SolversError):
@@ -110,6 +113,11 @@ def mesh_pieces(surface: Surface) -> list[tuple[np.ndarray, np.ndarray, float]]:
     V = np.asarray(surface.vertices, dtype=np.float64)  # type: ignore[attr-defined]
     F = np.asarray(surface.faces, dtype=np.int64)  # type: ignore[attr-defined]
     bodies = getattr(surface, "body_faces", None) or [np.arange(len(F))]
+    if len(bodies) > MAX_PIECES:
+        raise SceneError(
+            f"the mesh has {len(bodies)} closed bodies; the simulation takes at most "
+            f"{MAX_PIECES} (merge or decompose it into fewer pieces)"
+        )
     out = []
     for faces in bodies:
         used, local = np.unique(F[faces], return_inverse=True)
