@@ -39,6 +39,11 @@ HASHED = ("status", "hand_pose", "contacts", "fingers", "metrics", "forces", "tr
 def fingerprint(plan: dict) -> str:
     """The hash of a served plan's (``Plan.model_dump(mode="json")``) outcome."""
     keep = {k: plan.get(k) for k in (*HASHED, "iterations")}
+    # derived from the contacts' positions, and absent before 2026-12-22: left out, so that
+    # plans from before then compare
+    keep["contacts"] = [
+        {k: v for k, v in c.items() if k != "on_edge"} for c in keep.get("contacts") or []
+    ]
     return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
 
 

@@ -141,6 +141,10 @@ class ContactOut(WireModel):
     gap: Finite
     """[m] the fingertip sphere's distance from the surface (0: touching; negative:
     penetrating)."""
+    on_edge: bool = False
+    """The site is on an edge of the object: the surface does not carry on for 4 mm around
+    it within 1 mm of its tangent plane (a box's edge, a cylinder's rim), where a fingertip
+    touching a few mm off the site rolls off it. The planner avoids such sites."""
 
 
 class ConditioningOut(WireModel):

@@ -52,9 +52,11 @@ def test_a_plan_with_sites_on_an_edge_neither_ends_the_search_nor_is_kept(monkey
     kept = _milk_plan()
     assert kept.status == "met" and kept.forces.pushes_held
     assert _sites_on_edges(kept) == 0 and "edge" not in kept.message
-    monkeypatch.setattr(plan_choice, "edge_sites", lambda surface, contacts: ())
+    assert not any(c.on_edge for c in kept.contacts)  # the plan's own flags agree
+    monkeypatch.setattr(plan_choice, "edge_sites", lambda contacts: ())
     blind = _milk_plan()
     assert blind.status == "met" and _sites_on_edges(blind) >= 2
+    assert sum(c.on_edge for c in blind.contacts) == _sites_on_edges(blind)
 
 
 def test_on_edge_tells_a_face_from_its_edge() -> None:

@@ -88,6 +88,7 @@ def contact_out(c: ContactReport) -> wire.ContactOut:
         surface=uv,
         force=[finite_or_none(x) for x in c.force],
         gap=float(c.gap),
+        on_edge=bool(c.on_edge),
     )
 
 

@@ -257,7 +257,7 @@ class ConditioningAgent:
             distal = self.clearance.distal_first(state, gaps)
         if distal and status == "met":
             message += f"; the distal links of {', '.join(distal)} are nearer than their fingertips"
-        edges = plan_choice.edge_sites(state.surface, ev.contacts)
+        edges = plan_choice.edge_sites(ev.contacts)
         if edges and status == "met":
             message += f"; the sites of {', '.join(edges)} are on an edge of the object"
         return GraspPlan(

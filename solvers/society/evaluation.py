@@ -19,6 +19,7 @@ from robot_models.hand import Hand
 from robot_models.surfaces.base import Surface, SurfacePoint
 from solvers.errors import SubproblemError
 from solvers.programs.status import SolveInfo, SolverOptions, SolveStatus
+from solvers.society.edges import on_edge
 from solvers.society.grip import GripSpec, grip_forces, push_loads
 from solvers.subproblems.capability import worst_status
 from solvers.subproblems.contact_system import ContactSystem
@@ -86,6 +87,7 @@ class ContactReport:
     normal: Array  # world, outward
     force: Array  # world [N], applied by the finger to the object (NaN when unbalanced)
     gap: float  # [m] fingertip sphere to surface (0 for point contacts); < 0: penetrating
+    on_edge: bool = False  # the site is on an edge of the object (``edges.on_edge``)
 
 
 @dataclass(frozen=True)
@@ -215,6 +217,7 @@ def evaluate(
                 normal=R_world_object @ c.point.normal,
                 force=R_world_object @ (c.force_frame @ f),
                 gap=gap,
+                on_edge=on_edge(surface, c.point),
             )
         )
     fingers = tuple(hand.report(n) for n in report_fingers) if hand is not None else ()

@@ -8,8 +8,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from robot_models.surfaces import Surface
-from solvers.society.edges import on_edge
 from solvers.society.evaluation import ContactReport
 from solvers.society.plan import GraspPlan
 
@@ -42,6 +40,6 @@ def quality(plan: GraspPlan) -> tuple[bool, bool, bool, float, bool, int, bool, 
     return (met, ev.holds, pushes, part, tips, flat, ev.metrics.force_closure, -err)
 
 
-def edge_sites(surface: Surface, contacts: Sequence[ContactReport]) -> tuple[str, ...]:
-    """The fingers whose site is on an edge of the object (``edges.on_edge``)."""
-    return tuple(c.finger for c in contacts if c.finger is not None and on_edge(surface, c.point))
+def edge_sites(contacts: Sequence[ContactReport]) -> tuple[str, ...]:
+    """The fingers whose site is on an edge of the object (``ContactReport.on_edge``)."""
+    return tuple(c.finger for c in contacts if c.finger is not None and c.on_edge)
