@@ -12,8 +12,8 @@ from service.cli.mesh_files import resolve_mesh_file
 from service.examples import examples_dir
 from service.planning import run_plan
 from service.settings import get_settings
-from solvers.society import plan_choice
 from solvers.society.edges import on_edge
+from solvers.society.evaluation import Evaluation
 
 MILK = examples_dir() / "meshes" / "milk.stl"
 AT = np.array([0.5, 0.0, 0.3])
@@ -53,7 +53,7 @@ def test_a_plan_with_sites_on_an_edge_neither_ends_the_search_nor_is_kept(monkey
     assert kept.status == "met" and kept.forces.pushes_held
     assert _sites_on_edges(kept) == 0 and "edge" not in kept.message
     assert not any(c.on_edge for c in kept.contacts)  # the plan's own flags agree
-    monkeypatch.setattr(plan_choice, "edge_sites", lambda contacts: ())
+    monkeypatch.setattr(Evaluation, "edge_sites", property(lambda self: ()))
     blind = _milk_plan()
     assert blind.status == "met" and _sites_on_edges(blind) >= 2
     assert sum(c.on_edge for c in blind.contacts) == _sites_on_edges(blind)

@@ -257,7 +257,7 @@ class ConditioningAgent:
             distal = self.clearance.distal_first(state, gaps)
         if distal and status == "met":
             message += f"; the distal links of {', '.join(distal)} are nearer than their fingertips"
-        edges = plan_choice.edge_sites(ev.contacts)
+        edges = ev.edge_sites
         if edges and status == "met":
             message += f"; the sites of {', '.join(edges)} are on an edge of the object"
         return GraspPlan(
@@ -274,7 +274,6 @@ class ConditioningAgent:
             model.settings.grip,
             self.task.load,
             distal,
-            edges,
         )
 
 

@@ -147,6 +147,11 @@ class Evaluation:
     push_fraction: float = 0.0  # of the asked push the grip is sized for
 
     @property
+    def edge_sites(self) -> tuple[str, ...]:
+        """The fingers whose site is on an edge of the object (``ContactReport.on_edge``)."""
+        return tuple(c.finger for c in self.contacts if c.finger is not None and c.on_edge)
+
+    @property
     def verdict(self) -> str:
         """Why the grasp is or is not good, in one line."""
         if not self.holds:

@@ -89,8 +89,11 @@ class GraspPlan:
     load: Array = field(default_factory=lambda: np.zeros(6))  # what the fingers exert
     # fingers whose distal link is nearer the object than their fingertip (``clearance``)
     distal_first: tuple[str, ...] = ()
-    # fingers whose site is on an edge of the object (``Surface.flat_around``)
-    edge_sites: tuple[str, ...] = ()
+
+    @property
+    def edge_sites(self) -> tuple[str, ...]:
+        """The fingers whose site is on an edge of the object (``Evaluation.edge_sites``)."""
+        return self.evaluation.edge_sites
 
     @property
     def error(self) -> TaskErrorResult:

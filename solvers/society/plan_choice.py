@@ -4,11 +4,8 @@ fingertips, with no site on an edge of the object."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
-from solvers.society.evaluation import ContactReport
 from solvers.society.plan import GraspPlan
 
 
@@ -38,8 +35,3 @@ def quality(plan: GraspPlan) -> tuple[bool, bool, bool, float, bool, int, bool, 
     flat = -len(plan.edge_sites)
     met = plan.status == "met"
     return (met, ev.holds, pushes, part, tips, flat, ev.metrics.force_closure, -err)
-
-
-def edge_sites(contacts: Sequence[ContactReport]) -> tuple[str, ...]:
-    """The fingers whose site is on an edge of the object (``ContactReport.on_edge``)."""
-    return tuple(c.finger for c in contacts if c.finger is not None and c.on_edge)
